@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.25)
+project(dsarl VERSION 0.1.0 DESCRIPTION "DSARL crowd navigation for microcontroller robot boards" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Host builds carry the simulator, tools, tests and benchmarks. A cross build
+# for a robot board (arm-none-eabi) turns this off and builds runtime/ only.
+option(DSARL_HOST "Build host tools, simulator, tests and benchmarks" ON)
+option(DSARL_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
+
+include(cmake/Warnings.cmake)
+if(DSARL_HOST)
+  include(cmake/Dependencies.cmake)
+  include(cmake/Sanitizers.cmake)
+endif()
+
+add_subdirectory(runtime)
+if(DSARL_HOST)
+  add_subdirectory(codegen)
+  add_subdirectory(firmware_sim)
+  add_subdirectory(host_tools)
+  enable_testing()
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,5 @@
+if(DSARL_SANITIZE)
+  message(STATUS "dsarl: AddressSanitizer + UndefinedBehaviorSanitizer enabled")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()

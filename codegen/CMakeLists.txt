@@ -1,0 +1,1 @@
+# Nothing to build yet; see README.md.

@@ -1,0 +1,52 @@
+// Evaluation runs: a policy over a range of cases, the paper's table row, and
+// the JSON report. The CLI's `eval` and `sim` are thin layers over this.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "dsarl/sim/episode.hpp"
+#include "dsarl/sim/world.hpp"
+
+namespace dsarl::tools {
+
+// Known robot policies: "orca" (more arrive with the trainer).
+std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name);
+
+sim::Phase parse_phase(const std::string& name);
+
+struct EvalOptions {
+  std::string policy = "orca";
+  sim::Phase phase = sim::Phase::kTest;
+  std::uint32_t first = 0;
+  std::uint32_t count = 500;
+  double gamma = 0.9;
+  bool progress = true;
+};
+
+// Throws std::invalid_argument naming the option when first/count leave the phase's cases.
+void validate_case_range(sim::Phase phase, std::uint32_t first, std::uint32_t count);
+
+struct EvalReport {
+  std::string policy;
+  sim::WorldConfig config;
+  EvalOptions options;
+  std::vector<sim::EpisodeRecord> records;
+  sim::RunSummary summary;
+  double wall_seconds = 0.0;
+};
+
+EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options);
+
+nlohmann::json to_json(const EvalReport& report);
+
+// The paper's table: header and one row (Success, Collision, Time (s), Reward)
+// plus timeout and discomfort frequency.
+std::string table_header();
+std::string table_row(const std::string& method, const sim::RunSummary& s);
+
+}  // namespace dsarl::tools

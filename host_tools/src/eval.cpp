@@ -1,0 +1,121 @@
+#include "dsarl/tools/eval.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "dsarl/tools/env_config.hpp"
+#include "dsarl/tools/progress.hpp"
+
+namespace dsarl::tools {
+
+std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name) {
+  if (name == "orca") return std::make_unique<sim::OrcaRobotPolicy>(0.0);
+  throw std::invalid_argument("--policy: unknown policy '" + name + "' (allowed: orca)");
+}
+
+sim::Phase parse_phase(const std::string& name) {
+  if (name == "test") return sim::Phase::kTest;
+  if (name == "val") return sim::Phase::kVal;
+  if (name == "train") return sim::Phase::kTrain;
+  throw std::invalid_argument("--phase: unknown phase '" + name + "' (allowed: test, val, train)");
+}
+
+void validate_case_range(sim::Phase phase, std::uint32_t first, std::uint32_t count) {
+  const std::uint64_t n = sim::case_count(phase);
+  if (count == 0) throw std::invalid_argument("--cases: must be at least 1");
+  if (first >= n) {
+    throw std::invalid_argument("--first: " + std::to_string(first) + " is past the last " + sim::to_string(phase) +
+                                " case (allowed: 0.." + std::to_string(n - 1) + ")");
+  }
+  if (static_cast<std::uint64_t>(first) + count > n) {
+    throw std::invalid_argument("--cases: " + std::to_string(first) + " + " + std::to_string(count) +
+                                " exceeds the " + std::to_string(n) + " " + sim::to_string(phase) + " cases");
+  }
+}
+
+EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options) {
+  validate_case_range(options.phase, options.first, options.count);
+  auto policy = make_policy(options.policy);
+  sim::CrowdWorld world(config);
+  EvalReport report;
+  report.policy = policy->name();
+  report.config = config;
+  report.options = options;
+  ProgressLine progress("eval " + report.policy, options.count, options.progress);
+  unsigned successes = 0;
+  const auto start = std::chrono::steady_clock::now();
+  sim::EpisodeOptions eo;
+  eo.gamma = options.gamma;
+  report.records.reserve(options.count);
+  for (std::uint32_t k = 0; k < options.count; ++k) {
+    report.records.push_back(sim::run_episode(world, *policy, options.phase, options.first + k, eo));
+    if (report.records.back().outcome == sim::EpisodeOutcome::kSuccess) ++successes;
+    char extra[64];
+    std::snprintf(extra, sizeof extra, "success %.3f", static_cast<double>(successes) / (k + 1));
+    progress.update(k + 1, extra);
+  }
+  progress.finish();
+  report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.summary = sim::summarize(report.records, config);
+  return report;
+}
+
+namespace {
+// JSON has no infinity: a run without humans reports null separations.
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+}  // namespace
+
+nlohmann::json to_json(const EvalReport& r) {
+  using nlohmann::json;
+  json cases = json::array();
+  for (const sim::EpisodeRecord& e : r.records) {
+    cases.push_back({{"index", e.index},
+                     {"seed", e.seed},
+                     {"outcome", sim::to_string(e.outcome)},
+                     {"time", e.time},
+                     {"reward", e.reward},
+                     {"steps", e.steps},
+                     {"danger_steps", e.danger_steps},
+                     {"min_separation", finite_or_null(e.min_separation)}});
+  }
+  const sim::RunSummary& s = r.summary;
+  return json{{"policy", r.policy},
+              {"setting", r.config.robot_visible ? "visible" : "invisible"},
+              {"reward_function", to_string(r.config.reward.kind)},
+              {"phase", sim::to_string(r.options.phase)},
+              {"first", r.options.first},
+              {"count", r.options.count},
+              {"gamma", r.options.gamma},
+              {"config", world_config_to_json(r.config)},
+              {"wall_seconds", r.wall_seconds},
+              {"summary",
+               {{"success", s.success},
+                {"collision", s.collision},
+                {"timeout", s.timeout},
+                {"nav_time", s.nav_time},
+                {"reward", s.reward},
+                {"discomfort_frequency", s.discomfort_frequency},
+                {"mean_danger_distance", s.mean_danger_dist},
+                {"min_separation", finite_or_null(s.min_separation)}}},
+              {"cases", cases}};
+}
+
+std::string table_header() {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%-12s %8s %10s %9s %8s %8s %11s", "Method", "Success", "Collision", "Time (s)",
+                "Reward", "Timeout", "Discomfort");
+  return buf;
+}
+
+std::string table_row(const std::string& method, const sim::RunSummary& s) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%-12s %8.3f %10.3f %9.2f %8.4f %8.3f %11.4f", method.c_str(), s.success,
+                s.collision, s.nav_time, s.reward, s.timeout, s.discomfort_frequency);
+  return buf;
+}
+
+}  // namespace dsarl::tools

@@ -1,0 +1,22 @@
+include(GoogleTest)
+add_executable(dsarl_unit_tests
+  unit/numpy_random_test.cpp
+  unit/orca_test.cpp
+  unit/scenario_test.cpp
+  unit/step_rules_test.cpp
+  unit/orca_property_test.cpp
+  unit/env_config_test.cpp
+  unit/crowdnav_golden_test.cpp)
+target_link_libraries(dsarl_unit_tests PRIVATE dsarl_tools GTest::gtest_main)
+target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+dsarl_warnings(dsarl_unit_tests)
+gtest_discover_tests(dsarl_unit_tests)
+
+# Integration tests run the real `dsarl` program.
+add_executable(dsarl_cli_tests integration/cli_test.cpp)
+target_link_libraries(dsarl_cli_tests PRIVATE dsarl_tools GTest::gtest_main)
+target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_CLI="$<TARGET_FILE:dsarl>"
+  DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_dependencies(dsarl_cli_tests dsarl)
+dsarl_warnings(dsarl_cli_tests)
+gtest_discover_tests(dsarl_cli_tests)

@@ -1,0 +1,139 @@
+// Runs the real `dsarl` program: bad arguments and configs give clear errors
+// and exit codes (2 usage/config, 1 runtime), good ones produce the outputs.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(DSARL_CLI) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;  // -1: killed by a signal (a crash)
+  return r;
+}
+
+std::filesystem::path temp_dir() {
+  static const std::filesystem::path d = [] {
+    auto p = std::filesystem::temp_directory_path() / ("dsarl_cli_test_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+void expect_usage_error(const std::string& args, const std::string& must_mention) {
+  const CliRun r = run(args);
+  EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+  EXPECT_NE(r.output.find(must_mention), std::string::npos) << args << " should mention '" << must_mention << "':\n"
+                                                            << r.output;
+}
+
+TEST(Cli, HelpAndVersion) {
+  CliRun r = run("--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("eval"), std::string::npos);
+  EXPECT_NE(r.output.find("sim"), std::string::npos);
+  r = run("eval --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("--setting"), std::string::npos);
+  EXPECT_EQ(run("--version").code, 0);
+}
+
+TEST(Cli, BadArgumentsNameTheArgumentAndTheAllowedValues) {
+  expect_usage_error("", "subcommand");
+  expect_usage_error("frobnicate", "frobnicate");
+  expect_usage_error("eval --setting sideways", "--setting");
+  expect_usage_error("eval --setting sideways", "visible");
+  expect_usage_error("eval --policy sarl9", "--policy");
+  expect_usage_error("eval --reward generous", "crowdnav");
+  expect_usage_error("eval --cases 0", "--cases");
+  expect_usage_error("eval --cases abc", "--cases");
+  expect_usage_error("eval --cases -5", "--cases");
+  expect_usage_error("eval --first 499 --cases 2", "exceeds");
+  expect_usage_error("eval --first 100 --cases 1 --phase val", "--first");
+  expect_usage_error("eval --humans 1000", "--humans");
+  expect_usage_error("eval --gamma 2", "--gamma");
+  expect_usage_error("eval --json", "--json");
+  expect_usage_error("eval --config /nonexistent.json", "/nonexistent.json");
+  expect_usage_error("sim", "--case");
+  expect_usage_error("sim --case 500", "--first");  // the case index is range-checked too
+}
+
+TEST(Cli, BadConfigFilesNameTheFileAndKey) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "malformed.json") << "{ \"human_num\": 5, ";
+  std::ofstream(dir / "unknown.json") << R"({"humans": 5})";
+  std::ofstream(dir / "range.json") << R"({"time_step": -1})";
+  expect_usage_error("eval --config " + (dir / "malformed.json").string(), "not valid JSON");
+  expect_usage_error("eval --config " + (dir / "unknown.json").string(), "humans: unknown key");
+  expect_usage_error("eval --config " + (dir / "range.json").string(), "time_step: must be in");
+}
+
+TEST(Cli, UnwritableOutputIsARuntimeError) {
+  const CliRun r = run("eval --cases 1 --quiet --json /nonexistent/dir/out.json");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/dir/out.json"), std::string::npos);
+}
+
+TEST(Cli, EvalPrintsTheRowAndWritesJson) {
+  const auto json_path = temp_dir() / "eval.json";
+  const CliRun r = run("eval --policy orca --setting invisible --cases 4 --first 2 --quiet --json " + json_path.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("Success"), std::string::npos);
+  EXPECT_NE(r.output.find("ORCA"), std::string::npos);
+  std::ifstream in(json_path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* k : {"success", "collision", "timeout", "nav_time", "reward"}) {
+    EXPECT_TRUE(j["summary"].contains(k)) << k;
+  }
+  ASSERT_EQ(j["cases"].size(), 4u);
+  EXPECT_EQ(j["cases"][0]["index"], 2);
+  EXPECT_EQ(j["cases"][0]["seed"], 1002);
+  for (const auto& c : j["cases"]) {
+    const std::string o = c["outcome"];
+    EXPECT_TRUE(o == "success" || o == "collision" || o == "timeout") << o;
+    EXPECT_GT(c["time"].get<double>(), 0.0);
+  }
+  const double s = j["summary"]["success"], col = j["summary"]["collision"], t = j["summary"]["timeout"];
+  EXPECT_NEAR(s + col + t, 1.0, 1e-12);
+}
+
+TEST(Cli, SimWritesTrajectoryAndFigure) {
+  const auto csv = temp_dir() / "traj.csv";
+  const auto svg = temp_dir() / "traj.svg";
+  const CliRun r = run("sim --case 0 --setting visible --trajectory " + csv.string() + " --figure " + svg.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream c(csv);
+  std::string header, first;
+  std::getline(c, header);
+  std::getline(c, first);
+  EXPECT_EQ(header.rfind("t,robot_px,robot_py,robot_vx,robot_vy,h0_px", 0), 0u) << header;
+  EXPECT_EQ(first.rfind("0,0,-4,", 0), 0u) << first;  // t = 0, robot at its start
+  std::stringstream s;
+  s << std::ifstream(svg).rdbuf();
+  EXPECT_NE(s.str().find("<svg"), std::string::npos);
+  EXPECT_NE(s.str().find("Robot"), std::string::npos);
+  EXPECT_NE(s.str().find("</svg>"), std::string::npos);
+}
+
+}  // namespace
