@@ -71,29 +71,34 @@ FullState square_crossing_human(const ScenarioParams& p, const FullState& robot,
   FullState h = new_human(p, rng);
   const double sign = rng.random() > 0.5 ? -1.0 : 1.0;
   const int index = static_cast<int>(humans.size());
-  // Start: checked against agents' positions only.
+  // Clear of every agent already placed (robot first), comparing with the
+  // point that `at` picks: positions for the start, goals for the goal.
+  auto clear_of_all = [&](double x, double y, Vec2d (*at)(const FullState&)) {
+    auto clear = [&](const FullState& a) {
+      const Vec2d q = at(a);
+      return !(norm2(x - q.x, y - q.y) < h.radius + a.radius + p.discomfort_dist);
+    };
+    if (!clear(robot)) return false;
+    for (const FullState& a : humans) {
+      if (!clear(a)) return false;
+    }
+    return true;
+  };
+  auto position = [](const FullState& a) { return Vec2d{a.px, a.py}; };
+  auto goal = [](const FullState& a) { return Vec2d{a.gx, a.gy}; };
+  // Start on one side.
   for (int attempt = 0;; ++attempt) {
     if (attempt >= p.max_attempts_per_human) give_up("square_crossing", index, attempt);
     h.px = rng.random() * p.square_width * 0.5 * sign;
     h.py = (rng.random() - 0.5) * p.square_width;
-    bool collide = norm2(h.px - robot.px, h.py - robot.py) < h.radius + robot.radius + p.discomfort_dist;
-    for (const FullState& a : humans) {
-      if (collide) break;
-      collide = norm2(h.px - a.px, h.py - a.py) < h.radius + a.radius + p.discomfort_dist;
-    }
-    if (!collide) break;
+    if (clear_of_all(h.px, h.py, position)) break;
   }
-  // Goal: on the opposite side, checked against agents' goals only.
+  // Goal on the opposite side.
   for (int attempt = 0;; ++attempt) {
     if (attempt >= p.max_attempts_per_human) give_up("square_crossing", index, attempt);
     h.gx = rng.random() * p.square_width * 0.5 * -sign;
     h.gy = (rng.random() - 0.5) * p.square_width;
-    bool collide = norm2(h.gx - robot.gx, h.gy - robot.gy) < h.radius + robot.radius + p.discomfort_dist;
-    for (const FullState& a : humans) {
-      if (collide) break;
-      collide = norm2(h.gx - a.gx, h.gy - a.gy) < h.radius + a.radius + p.discomfort_dist;
-    }
-    if (!collide) break;
+    if (clear_of_all(h.gx, h.gy, goal)) break;
   }
   return h;
 }

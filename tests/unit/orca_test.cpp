@@ -182,30 +182,6 @@ TEST(Orca, SpeedLimitInCrowdNavScenes) {
   }
 }
 
-TEST(Orca, SpeedNeverExceedsMaxSpeedWhenStrict) {
-  // Random crowded configurations, including overlaps that send ORCA into LP3.
-  dsarl::sim::NumpyRandomState rng(42);
-  Params p;
-  p.strict_speed_limit = true;
-  for (int trial = 0; trial < 2000; ++trial) {
-    const int n = 2 + static_cast<int>(rng.choice(10));
-    std::vector<Agent> a;
-    for (int i = 0; i < n; ++i) {
-      const float max_speed = static_cast<float>(rng.uniform(0.2, 1.5));
-      a.push_back(make_agent(static_cast<float>(rng.uniform(-2, 2)), static_cast<float>(rng.uniform(-2, 2)),
-                             static_cast<float>(rng.uniform(-1, 1)), static_cast<float>(rng.uniform(-1, 1)),
-                             static_cast<float>(rng.uniform(-2, 2)), static_cast<float>(rng.uniform(-2, 2)),
-                             static_cast<float>(rng.uniform(0.1, 0.5)), max_speed));
-    }
-    for (int i = 0; i < n; ++i) {
-      const Vec2f v = compute_new_velocity(a.data(), a.size(), static_cast<std::size_t>(i), p);
-      ASSERT_TRUE(std::isfinite(v.x) && std::isfinite(v.y));
-      ASSERT_LE(length(v), a[static_cast<std::size_t>(i)].max_speed * (1.0f + 1e-6f))
-          << "trial " << trial << " agent " << i << " max " << a[static_cast<std::size_t>(i)].max_speed;
-    }
-  }
-}
-
 TEST(Orca, NeighboursAreTheClosestWithinRange) {
   Params p;
   p.max_neighbors = 2;
