@@ -1,14 +1,31 @@
-# host_tools/: the evaluator, figures and the `dsarl` CLI (later the trainer
-# and the CrowdNav importer).
+# host_tools/: the evaluator, figures and the `dsarl` CLI, the model format
+# and float reference networks, and (with libtorch) the trainer.
 add_library(dsarl_tools
   src/env_config.cpp
   src/eval.cpp
   src/progress.cpp
-  src/trajectory_figure.cpp)
+  src/trajectory_figure.cpp
+  src/model/model.cpp
+  src/model/value_net.cpp
+  src/model/joint_state.cpp
+  src/model/value_policy.cpp
+  src/model/random_init.cpp)
 target_include_directories(dsarl_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dsarl_tools PUBLIC dsarl_sim nlohmann_json::nlohmann_json)
+if(Eigen3_FOUND)
+  target_link_libraries(dsarl_tools PRIVATE Eigen3::Eigen)
+  target_compile_definitions(dsarl_tools PRIVATE DSARL_HAVE_EIGEN=1)
+endif()
 dsarl_warnings(dsarl_tools)
 
 add_executable(dsarl src/main.cpp)
 target_link_libraries(dsarl PRIVATE dsarl_tools CLI11::CLI11)
 dsarl_warnings(dsarl)
+
+if(Torch_FOUND)
+  add_library(dsarl_trainer src/trainer/torch_value_net.cpp src/trainer/trainer.cpp)
+  target_link_libraries(dsarl_trainer PUBLIC dsarl_tools ${TORCH_LIBRARIES})
+  dsarl_warnings(dsarl_trainer)
+  target_link_libraries(dsarl PRIVATE dsarl_trainer)
+  target_compile_definitions(dsarl PRIVATE DSARL_HAVE_TORCH=1)
+endif()

@@ -6,7 +6,9 @@ add_executable(dsarl_unit_tests
   unit/step_rules_test.cpp
   unit/orca_property_test.cpp
   unit/env_config_test.cpp
-  unit/crowdnav_golden_test.cpp)
+  unit/crowdnav_golden_test.cpp
+  unit/features_test.cpp
+  unit/model_test.cpp)
 target_link_libraries(dsarl_unit_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 dsarl_warnings(dsarl_unit_tests)
@@ -18,5 +20,15 @@ target_link_libraries(dsarl_cli_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_CLI="$<TARGET_FILE:dsarl>"
   DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(dsarl_cli_tests dsarl)
+if(Torch_FOUND)
+  target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_HAVE_TORCH=1)
+endif()
 dsarl_warnings(dsarl_cli_tests)
 gtest_discover_tests(dsarl_cli_tests)
+
+if(Torch_FOUND)
+  add_executable(dsarl_trainer_tests unit/torch_net_test.cpp unit/trainer_test.cpp)
+  target_link_libraries(dsarl_trainer_tests PRIVATE dsarl_trainer GTest::gtest_main)
+  dsarl_warnings(dsarl_trainer_tests)
+  gtest_discover_tests(dsarl_trainer_tests)
+endif()

@@ -7,14 +7,36 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dsarl/model/value_policy.hpp"
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/progress.hpp"
 
 namespace dsarl::tools {
 
-std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name) {
-  if (name == "orca") return std::make_unique<sim::OrcaRobotPolicy>(0.0);
-  throw std::invalid_argument("--policy: unknown policy '" + name + "' (allowed: orca)");
+namespace {
+bool is_weights_path(const std::string& name) {
+  return name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0;
+}
+}  // namespace
+
+std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name, const std::string& lookahead) {
+  if (name == "orca") {
+    if (!lookahead.empty()) throw std::invalid_argument("--lookahead: only learned policies look ahead");
+    return std::make_unique<sim::OrcaRobotPolicy>(0.0);
+  }
+  if (is_weights_path(name)) {
+    const model::Model m = model::load_model(name);  // ModelError names the file and field
+    auto policy = std::make_unique<model::ValuePolicy>(m, std::make_shared<model::FloatValueFunction>(m));
+    if (!lookahead.empty()) policy->set_lookahead(model::parse_lookahead(lookahead, "--lookahead"));
+    return policy;
+  }
+  throw std::invalid_argument("--policy: unknown policy '" + name +
+                              "' (allowed: orca, or a weights file such as weights/dsarl_invisible.json)");
+}
+
+sim::WorldConfig default_world(const std::string& policy) {
+  if (is_weights_path(policy)) return model::load_model(policy).env;
+  return sim::WorldConfig{};
 }
 
 sim::Phase parse_phase(const std::string& name) {
@@ -39,7 +61,7 @@ void validate_case_range(sim::Phase phase, std::uint32_t first, std::uint32_t co
 
 EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options) {
   validate_case_range(options.phase, options.first, options.count);
-  auto policy = make_policy(options.policy);
+  auto policy = make_policy(options.policy, options.lookahead);
   sim::CrowdWorld world(config);
   EvalReport report;
   report.policy = policy->name();
@@ -84,6 +106,8 @@ nlohmann::json to_json(const EvalReport& r) {
   }
   const sim::RunSummary& s = r.summary;
   return json{{"policy", r.policy},
+              {"policy_source", r.options.policy},
+              {"lookahead", r.options.lookahead.empty() ? "model default" : r.options.lookahead},
               {"setting", r.config.robot_visible ? "visible" : "invisible"},
               {"reward_function", to_string(r.config.reward.kind)},
               {"phase", sim::to_string(r.options.phase)},

@@ -1,20 +1,30 @@
 // dsarl: the project's command-line tool. Each subcommand is a thin layer over
 // a library function in host_tools/ or firmware_sim/.
+#include <sys/personality.h>
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "dsarl/model/model.hpp"
+#include "dsarl/model/value_net.hpp"
+#include "dsarl/model/value_policy.hpp"
 #include "dsarl/sim/episode.hpp"
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
+#ifdef DSARL_HAVE_TORCH
+#include "dsarl/trainer/trainer.hpp"
+#endif
 
 namespace {
 
-// Exit codes: 0 success, 1 runtime failure (I/O, scene), 2 bad usage or config.
+// Exit codes: 0 success, 1 runtime failure (I/O, scene), 2 bad usage, config or weights file.
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 
@@ -27,12 +37,11 @@ struct WorldArgs {
 };
 
 void add_world_options(CLI::App* cmd, WorldArgs& w) {
-  cmd->add_option("--setting", w.setting, "invisible: humans ignore the robot; visible: humans avoid it too")
-      ->check(CLI::IsMember({"invisible", "visible"}))
-      ->capture_default_str();
-  cmd->add_option("--reward", w.reward, "reward function: crowdnav (env.config) or paper (DSARL eq. 2)")
-      ->check(CLI::IsMember({"crowdnav", "paper"}))
-      ->capture_default_str();
+  cmd->add_option("--setting", w.setting,
+                  "invisible: humans ignore the robot; visible: humans avoid it too (default: invisible, or the model's)")
+      ->check(CLI::IsMember({"invisible", "visible"}));
+  cmd->add_option("--reward", w.reward, "reward function: crowdnav (env.config) or paper (DSARL eq. 2) (default: crowdnav, or the model's)")
+      ->check(CLI::IsMember({"crowdnav", "paper"}));
   cmd->add_option("--scenario", w.scenario, "scenario for every phase (default: the config's, circle_crossing)")
       ->check(CLI::IsMember({"circle_crossing", "square_crossing"}));
   cmd->add_option("--humans", w.humans, "number of humans (default: the config's, 5)")->check(CLI::Range(0, 100));
@@ -42,13 +51,13 @@ void add_world_options(CLI::App* cmd, WorldArgs& w) {
       ->check(CLI::ExistingFile);
 }
 
-dsarl::sim::WorldConfig build_world(const WorldArgs& w, const CLI::App* cmd) {
-  dsarl::sim::WorldConfig c;
-  if (!w.config_path.empty()) c = dsarl::tools::load_world_config(w.config_path);
-  if (w.config_path.empty() || cmd->count("--setting") > 0) c.robot_visible = w.setting == "visible";
-  if (w.config_path.empty() || cmd->count("--reward") > 0) {
-    c.reward.kind = dsarl::tools::parse_reward_kind(w.reward, "--reward");
-  }
+// The world: `base` (CrowdNav's defaults, or a model's training world), then
+// the config file, then explicit options.
+dsarl::sim::WorldConfig build_world(const WorldArgs& w, const CLI::App* cmd, dsarl::sim::WorldConfig base = {}) {
+  dsarl::sim::WorldConfig c = base;
+  if (!w.config_path.empty()) c = dsarl::tools::load_world_config(w.config_path, base);
+  if (cmd->count("--setting") > 0) c.robot_visible = w.setting == "visible";
+  if (cmd->count("--reward") > 0) c.reward.kind = dsarl::tools::parse_reward_kind(w.reward, "--reward");
   if (!w.scenario.empty()) {
     c.test_scenario = c.train_val_scenario = dsarl::tools::parse_scenario(w.scenario, "--scenario");
   }
@@ -66,12 +75,80 @@ void write_json_file(const std::string& path, const nlohmann::json& j) {
 
 std::string method_name(const std::string& policy) {
   if (policy == "orca") return "ORCA";
+  if (policy == "cadrl") return "CADRL";
+  if (policy == "lstm_rl") return "LSTM-RL";
+  if (policy == "sarl") return "SARL";
+  if (policy == "dsarl") return "DSARL";
   return policy;
+}
+
+const char* kPolicyHelp = "robot policy: orca, or a weights file (weights/NAME.json)";
+
+// dsarl value: V and attention weights for given rows, to check our networks against another implementation.
+int run_value(const std::string& weights, const std::string& input) {
+  const dsarl::model::Model m = dsarl::model::load_model(weights);
+  std::ifstream in(input);
+  if (!in) throw std::invalid_argument("--input: cannot open " + input);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::invalid_argument("--input: " + input + " is not valid JSON (" + e.what() + ")");
+  }
+  const int dim = m.arch.input_dim();
+  if (!j.is_array() || j.empty()) throw std::invalid_argument("--input: must be a non-empty array batch x humans x " + std::to_string(dim));
+  const std::size_t humans = j[0].is_array() ? j[0].size() : 0;
+  if (humans == 0) throw std::invalid_argument("--input: every batch element needs at least one human row");
+  std::vector<float> rows;
+  for (std::size_t b = 0; b < j.size(); ++b) {
+    if (!j[b].is_array() || j[b].size() != humans) {
+      throw std::invalid_argument("--input: batch element " + std::to_string(b) + " must have " + std::to_string(humans) + " human rows");
+    }
+    for (std::size_t h = 0; h < humans; ++h) {
+      const auto& row = j[b][h];
+      if (!row.is_array() || row.size() != static_cast<std::size_t>(dim)) {
+        throw std::invalid_argument("--input: row [" + std::to_string(b) + "][" + std::to_string(h) + "] must have " +
+                                    std::to_string(dim) + " numbers (the model's input_dim)");
+      }
+      for (const auto& v : row) {
+        if (!v.is_number()) throw std::invalid_argument("--input: row [" + std::to_string(b) + "][" + std::to_string(h) + "] holds a non-number");
+        rows.push_back(v.get<float>());
+      }
+    }
+  }
+  dsarl::model::ValueNetwork net(m);
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t b = 0; b < j.size(); ++b) {
+    float v = 0.0f;
+    dsarl::model::AttentionWeights att;
+    net.values(rows.data() + b * humans * dim, 1, static_cast<int>(humans), &v, &att);
+    nlohmann::json e = {{"value", v}};
+    if (!att.alpha.empty()) e["alpha"] = att.alpha;
+    if (!att.beta.empty()) e["beta"] = att.beta;
+    out.push_back(e);
+  }
+  std::printf("%s\n", out.dump(2).c_str());
+  return 0;
 }
 
 }  // namespace
 
+// Training is bit-for-bit reproducible only without address-space layout
+// randomisation: OpenBLAS's kernels sum in an order that depends on where
+// their stack buffers land. `dsarl train` therefore re-executes itself once
+// with ASLR off for its own process (Linux personality, like `setarch -R`).
+void reexec_without_aslr(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) != "train" || std::getenv("DSARL_KEEP_ASLR") != nullptr) return;
+  const int current = personality(0xffffffff);
+  if (current == -1 || (current & ADDR_NO_RANDOMIZE) != 0) return;
+  if (personality(static_cast<unsigned long>(current | ADDR_NO_RANDOMIZE)) == -1) return;
+  execv("/proc/self/exe", argv);
+  // Exec failed: carry on, reproducible only up to rounding.
+  std::fprintf(stderr, "dsarl: note: could not disable ASLR; training is reproducible only up to float rounding\n");
+}
+
 int main(int argc, char** argv) {
+  reexec_without_aslr(argc, argv);
   CLI::App app{"dsarl: DSARL crowd navigation, from the crowd world to microcontroller kernels"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("dsarl ") + "0.1.0");
@@ -79,21 +156,20 @@ int main(int argc, char** argv) {
   // eval
   CLI::App* eval = app.add_subcommand("eval", "evaluate a robot policy over CrowdNav's test cases and print the table row");
   WorldArgs eval_world;
-  std::string eval_policy = "orca";
+  dsarl::tools::EvalOptions eo;
   std::string eval_phase = "test";
-  std::uint32_t eval_cases = 500;
-  std::uint32_t eval_first = 0;
   std::string eval_json;
   bool eval_quiet = false;
-  double eval_gamma = 0.9;
-  eval->add_option("--policy", eval_policy, "robot policy: orca")->check(CLI::IsMember({"orca"}))->capture_default_str();
+  eval->add_option("--policy", eo.policy, kPolicyHelp)->capture_default_str();
+  eval->add_option("--lookahead", eo.lookahead, "learned policies: constant_velocity (what a board runs) or oracle (CrowdNav's query_env) (default: the model's)")
+      ->check(CLI::IsMember({"constant_velocity", "oracle"}));
   add_world_options(eval, eval_world);
   eval->add_option("--phase", eval_phase, "case set: test (seeds 1000+i, 500 cases), val (seeds i, 100), train (2000+i)")
       ->check(CLI::IsMember({"test", "val", "train"}))
       ->capture_default_str();
-  eval->add_option("--cases", eval_cases, "number of cases to run")->check(CLI::Range(1u, 1000000u))->capture_default_str();
-  eval->add_option("--first", eval_first, "index of the first case")->capture_default_str();
-  eval->add_option("--gamma", eval_gamma, "discount of the cumulative reward")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  eval->add_option("--cases", eo.count, "number of cases to run")->check(CLI::Range(1u, 1000000u))->capture_default_str();
+  eval->add_option("--first", eo.first, "index of the first case")->capture_default_str();
+  eval->add_option("--gamma", eo.gamma, "discount of the cumulative reward")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   eval->add_option("--json", eval_json, "write the summary and per-case records to this JSON file");
   eval->add_flag("--quiet", eval_quiet, "no progress line");
 
@@ -101,10 +177,13 @@ int main(int argc, char** argv) {
   CLI::App* simc = app.add_subcommand("sim", "run one case, write its trajectory (CSV) and a figure (SVG)");
   WorldArgs sim_world;
   std::string sim_policy = "orca";
+  std::string sim_lookahead;
   std::string sim_phase = "test";
   std::uint32_t sim_case = 0;
   std::string sim_csv, sim_svg;
-  simc->add_option("--policy", sim_policy, "robot policy: orca")->check(CLI::IsMember({"orca"}))->capture_default_str();
+  simc->add_option("--policy", sim_policy, kPolicyHelp)->capture_default_str();
+  simc->add_option("--lookahead", sim_lookahead, "learned policies: constant_velocity or oracle (default: the model's)")
+      ->check(CLI::IsMember({"constant_velocity", "oracle"}));
   add_world_options(simc, sim_world);
   simc->add_option("--phase", sim_phase, "case set: test, val or train")
       ->check(CLI::IsMember({"test", "val", "train"}))
@@ -113,13 +192,50 @@ int main(int argc, char** argv) {
   simc->add_option("--trajectory", sim_csv, "write per-step positions and velocities to this CSV file");
   simc->add_option("--figure", sim_svg, "draw the episode (circles with time stamps, robot in yellow) to this SVG file");
 
-  // CLI11 would only say "A subcommand is required" for a mistyped one.
+  // value
+  CLI::App* valuec = app.add_subcommand("value", "print V and attention weights of a model for given feature rows (batch x humans x features, JSON)");
+  std::string value_weights, value_input;
+  valuec->add_option("--policy", value_weights, "weights file")->required();
+  valuec->add_option("--input", value_input, "JSON array [batch][humans][input_dim] of joint-state rows")->required();
+
+  // train
+  CLI::App* trainc = app.add_subcommand("train", "train a value network (imitation, then RL) and write a weights file");
+  WorldArgs train_world;
+  std::string train_policy = "dsarl", train_out, train_schedule, train_checkpoint, train_lookahead = "constant_velocity";
+  std::uint64_t train_seed = 0;
+  bool train_resume = false, train_stop = false, train_quiet = false, train_no_map = false;
+  int train_threads = 1;
+  double train_max_minutes = 0.0;
+  trainc->add_option("--policy", train_policy, "value network: cadrl, lstm_rl, sarl, dsarl")
+      ->check(CLI::IsMember({"cadrl", "lstm_rl", "sarl", "dsarl"}))
+      ->capture_default_str();
+  add_world_options(trainc, train_world);
+  trainc->add_option("--out", train_out, "weights file to write (e.g. weights/dsarl_invisible.json)")->required();
+  trainc->add_option("--schedule", train_schedule, "JSON file overriding schedule keys (see weights/SCHEMA.md); default CrowdNav's")
+      ->check(CLI::ExistingFile);
+  trainc->add_option("--seed", train_seed, "seed for initialisation and replay sampling")->capture_default_str();
+  trainc->add_option("--lookahead", train_lookahead, "constant_velocity or oracle")
+      ->check(CLI::IsMember({"constant_velocity", "oracle"}))
+      ->capture_default_str();
+  trainc->add_flag("--stop-action", train_stop, "add CrowdNav's zero action (81 actions instead of the paper's 80)");
+  trainc->add_flag("--no-local-map", train_no_map, "SARL without the human-human local map (CrowdNav's plain SARL)");
+  trainc->add_option("--checkpoint", train_checkpoint, "checkpoint file (default: OUT.ckpt)");
+  trainc->add_flag("--resume", train_resume, "continue from the checkpoint");
+  trainc->add_option("--threads", train_threads, "libtorch threads")->check(CLI::Range(1, 64))->capture_default_str();
+  trainc->add_option("--max-minutes", train_max_minutes, "stop with a checkpoint after this long (0: no limit)")
+      ->check(CLI::Range(0.0, 1e6));
+  trainc->add_flag("--quiet", train_quiet, "no progress line");
+  int train_stop_at = 0;
+  trainc->add_option("--stop-at-episode", train_stop_at, "stop with a checkpoint once this many RL episodes are done (0: run to the end)")
+      ->check(CLI::Range(0, 100000000));
+
   std::string names;
   bool known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {
     names += (names.empty() ? "" : ", ") + sub->get_name();
     known = known || (argc > 1 && sub->get_name() == argv[1]);
   }
+  // CLI11 would only say "A subcommand is required" for a mistyped one.
   if (argc > 1 && argv[1][0] != '-' && !known) {
     std::fprintf(stderr, "dsarl: error: unknown command '%s' (allowed: %s)\nRun 'dsarl --help' for usage.\n", argv[1],
                  names.c_str());
@@ -142,19 +258,14 @@ int main(int argc, char** argv) {
 
   try {
     if (eval->parsed()) {
-      dsarl::tools::EvalOptions o;
-      o.policy = eval_policy;
-      o.phase = dsarl::tools::parse_phase(eval_phase);
-      o.first = eval_first;
-      o.count = eval_cases;
-      o.gamma = eval_gamma;
-      o.progress = !eval_quiet;
-      dsarl::tools::validate_case_range(o.phase, o.first, o.count);
-      const dsarl::sim::WorldConfig config = build_world(eval_world, eval);
-      const dsarl::tools::EvalReport report = dsarl::tools::run_eval(config, o);
-      std::printf("%s setting, %s reward, %s cases %u..%u (%u), %.2f s wall\n",
+      eo.phase = dsarl::tools::parse_phase(eval_phase);
+      eo.progress = !eval_quiet;
+      dsarl::tools::validate_case_range(eo.phase, eo.first, eo.count);
+      const dsarl::sim::WorldConfig config = build_world(eval_world, eval, dsarl::tools::default_world(eo.policy));
+      const dsarl::tools::EvalReport report = dsarl::tools::run_eval(config, eo);
+      std::printf("%s: %s setting, %s reward, %s cases %u..%u (%u), %.2f s wall\n", eo.policy.c_str(),
                   config.robot_visible ? "visible" : "invisible", dsarl::tools::to_string(config.reward.kind),
-                  dsarl::sim::to_string(o.phase), o.first, o.first + o.count - 1, o.count, report.wall_seconds);
+                  dsarl::sim::to_string(eo.phase), eo.first, eo.first + eo.count - 1, eo.count, report.wall_seconds);
       std::printf("%s\n%s\n", dsarl::tools::table_header().c_str(),
                   dsarl::tools::table_row(method_name(report.policy), report.summary).c_str());
       if (!eval_json.empty()) {
@@ -166,13 +277,13 @@ int main(int argc, char** argv) {
     if (simc->parsed()) {
       const dsarl::sim::Phase phase = dsarl::tools::parse_phase(sim_phase);
       dsarl::tools::validate_case_range(phase, sim_case, 1);
-      const dsarl::sim::WorldConfig config = build_world(sim_world, simc);
-      auto policy = dsarl::tools::make_policy(sim_policy);
+      const dsarl::sim::WorldConfig config = build_world(sim_world, simc, dsarl::tools::default_world(sim_policy));
+      auto policy = dsarl::tools::make_policy(sim_policy, sim_lookahead);
       dsarl::sim::CrowdWorld world(config);
       std::vector<dsarl::sim::TrajectoryFrame> frames;
-      dsarl::sim::EpisodeOptions eo;
-      eo.trajectory = &frames;
-      const dsarl::sim::EpisodeRecord rec = dsarl::sim::run_episode(world, *policy, phase, sim_case, eo);
+      dsarl::sim::EpisodeOptions opts;
+      opts.trajectory = &frames;
+      const dsarl::sim::EpisodeRecord rec = dsarl::sim::run_episode(world, *policy, phase, sim_case, opts);
       std::printf("%s case %u (seed %u), %s: %s after %.2f s, reward %.4f, min separation %.3f m\n",
                   dsarl::sim::to_string(phase), rec.index, rec.seed, config.robot_visible ? "visible" : "invisible",
                   dsarl::sim::to_string(rec.outcome), rec.time, rec.reward, rec.min_separation);
@@ -183,7 +294,7 @@ int main(int argc, char** argv) {
       if (!sim_svg.empty()) {
         dsarl::tools::FigureOptions fo;
         char title[200];
-        std::snprintf(title, sizeof title, "%s, %s case %u, %s robot: %s at %.2f s", method_name(sim_policy).c_str(),
+        std::snprintf(title, sizeof title, "%s, %s case %u, %s robot: %s at %.2f s", method_name(policy->name()).c_str(),
                       dsarl::sim::to_string(phase), rec.index, config.robot_visible ? "visible" : "invisible",
                       dsarl::sim::to_string(rec.outcome), rec.time);
         fo.title = title;
@@ -192,6 +303,47 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
+    if (valuec->parsed()) return run_value(value_weights, value_input);
+    if (trainc->parsed()) {
+#ifdef DSARL_HAVE_TORCH
+      dsarl::trainer::TrainOptions to;
+      to.policy = dsarl::model::parse_policy_kind(train_policy, "--policy");
+      to.with_local_map = !train_no_map;
+      to.env = build_world(train_world, trainc);
+      to.actions.include_stop = train_stop;
+      to.lookahead = dsarl::model::parse_lookahead(train_lookahead, "--lookahead");
+      if (!train_schedule.empty()) {
+        std::ifstream in(train_schedule);
+        nlohmann::json j;
+        try {
+          j = nlohmann::json::parse(in);
+        } catch (const nlohmann::json::parse_error& e) {
+          throw dsarl::sim::ConfigError(train_schedule + ": not valid JSON (" + e.what() + ")");
+        }
+        to.schedule = dsarl::trainer::schedule_from_json(j);
+      }
+      to.seed = train_seed;
+      to.out_path = train_out;
+      to.checkpoint_path = train_checkpoint;
+      to.resume = train_resume;
+      to.threads = train_threads;
+      to.progress = !train_quiet;
+      to.max_seconds = train_max_minutes * 60.0;
+      to.stop_at_rl_episode = train_stop_at;
+      const dsarl::trainer::TrainResult r = dsarl::trainer::train(to);
+      dsarl::model::save_model(train_out, r.model);
+      std::printf("%s %s: IL loss %.5f -> %.5f, RL episodes %d, %.0f s in all; wrote %s%s\n", train_policy.c_str(),
+                  r.finished ? "finished" : "stopped early", r.first_il_loss, r.last_il_loss, r.rl_episodes_done,
+                  r.wall_seconds, train_out.c_str(), r.finished ? "" : " (partial: rerun with --resume)");
+      return 0;
+#else
+      std::fprintf(stderr, "dsarl: error: train: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");
+      return kExitUsage;
+#endif
+    }
+  } catch (const dsarl::model::ModelError& e) {  // a bad weights file: one line naming the field
+    std::fprintf(stderr, "dsarl: error: %s\n", e.what());
+    return kExitUsage;
   } catch (const std::invalid_argument& e) {  // bad option value or config (ConfigError included)
     std::fprintf(stderr, "dsarl: error: %s\n", e.what());
     return kExitUsage;

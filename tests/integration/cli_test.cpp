@@ -137,3 +137,43 @@ TEST(Cli, SimWritesTrajectoryAndFigure) {
 }
 
 }  // namespace
+
+#ifdef DSARL_HAVE_TORCH
+// Training through the real program: a run split by a checkpoint and resumed
+// in a new process gives exactly the weights of the uninterrupted run.
+TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny.json")
+      << R"({"il_episodes": 30, "il_epochs": 5, "rl_episodes": 6, "train_batches": 3, "batch_size": 50,)"
+      << R"( "val_cases": 2, "evaluation_interval": 3, "target_update_interval": 2, "checkpoint_interval": 2, "capacity": 3000})";
+  const std::string common = "train --policy dsarl --seed 5 --quiet --schedule " + (dir / "tiny.json").string();
+  CliRun r = run(common + " --out " + (dir / "whole.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(common + " --out " + (dir / "split.json").string() + " --stop-at-episode 3");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("stopped early"), std::string::npos) << r.output;
+  r = run(common + " --out " + (dir / "split.json").string() + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from"), std::string::npos) << r.output;
+  std::ifstream a(dir / "whole.json"), b(dir / "split.json");
+  const auto ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+  EXPECT_EQ(ja["tensors"], jb["tensors"]);
+  // The trained model evaluates.
+  r = run("eval --quiet --cases 2 --policy " + (dir / "whole.json").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("DSARL"), std::string::npos) << r.output;
+  // Resuming with other options is refused.
+  r = run("train --policy dsarl --seed 6 --quiet --schedule " + (dir / "tiny.json").string() + " --out " +
+          (dir / "split.json").string() + " --resume");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
+}
+
+TEST(CliTrain, BadScheduleIsAUsageError) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "bad_schedule.json") << R"({"il_epocs": 3})";
+  expect_usage_error("train --out /tmp/x.json --schedule " + (dir / "bad_schedule.json").string(), "schedule.il_epocs: unknown key");
+  expect_usage_error("train --policy transformer --out /tmp/x.json", "--policy");
+  expect_usage_error("train", "--out");
+}
+#endif

@@ -14,13 +14,20 @@
 
 namespace dsarl::tools {
 
-// Known robot policies: "orca" (more arrive with the trainer).
-std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name);
+// Robot policies: "orca", or a weights file (weights/*.json) evaluated with
+// the float reference and the model's lookahead mode (or `lookahead` when set:
+// "constant_velocity" | "oracle").
+std::unique_ptr<sim::RobotPolicy> make_policy(const std::string& name, const std::string& lookahead = "");
+
+// The world a policy is evaluated in by default: CrowdNav's for "orca", the
+// model's training world for a weights file.
+sim::WorldConfig default_world(const std::string& policy);
 
 sim::Phase parse_phase(const std::string& name);
 
 struct EvalOptions {
   std::string policy = "orca";
+  std::string lookahead;  // empty: the model's own
   sim::Phase phase = sim::Phase::kTest;
   std::uint32_t first = 0;
   std::uint32_t count = 500;

@@ -1,0 +1,587 @@
+#include "dsarl/trainer/trainer.hpp"
+
+#include <dlfcn.h>
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "dsarl/model/joint_state.hpp"
+#include "dsarl/model/random_init.hpp"
+#include "dsarl/model/value_policy.hpp"
+#include "dsarl/tools/env_config.hpp"
+#include "dsarl/tools/progress.hpp"
+#include "dsarl/trainer/torch_value_net.hpp"
+
+namespace dsarl::trainer {
+
+using nlohmann::json;
+using sim::ConfigError;
+
+json to_json(const Schedule& s) {
+  return json{{"il_episodes", s.il_episodes},
+              {"il_epochs", s.il_epochs},
+              {"il_learning_rate", s.il_learning_rate},
+              {"il_safety_space", s.il_safety_space},
+              {"rl_episodes", s.rl_episodes},
+              {"rl_learning_rate", s.rl_learning_rate},
+              {"train_batches", s.train_batches},
+              {"batch_size", s.batch_size},
+              {"target_update_interval", s.target_update_interval},
+              {"evaluation_interval", s.evaluation_interval},
+              {"val_cases", s.val_cases},
+              {"capacity", s.capacity},
+              {"epsilon_start", s.epsilon_start},
+              {"epsilon_end", s.epsilon_end},
+              {"epsilon_decay", s.epsilon_decay},
+              {"momentum", s.momentum},
+              {"checkpoint_interval", s.checkpoint_interval}};
+}
+
+Schedule schedule_from_json(const json& j, Schedule s) {
+  if (!j.is_object()) throw ConfigError("schedule: must be a JSON object");
+  const json known = to_json(s);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (!known.contains(it.key())) throw ConfigError("schedule." + it.key() + ": unknown key");
+    if (!it.value().is_number()) throw ConfigError("schedule." + it.key() + ": must be a number");
+  }
+  auto geti = [&](const char* k, int& v, int lo, int hi) {
+    if (!j.contains(k)) return;
+    if (!j.at(k).is_number_integer()) throw ConfigError(std::string("schedule.") + k + ": must be an integer");
+    const auto x = j.at(k).get<long long>();
+    if (x < lo || x > hi) {
+      throw ConfigError(std::string("schedule.") + k + ": must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    v = static_cast<int>(x);
+  };
+  auto getd = [&](const char* k, double& v, double lo, double hi) {
+    if (!j.contains(k)) return;
+    const double x = j.at(k).get<double>();
+    if (!(x >= lo && x <= hi)) {
+      throw ConfigError(std::string("schedule.") + k + ": must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    v = x;
+  };
+  geti("il_episodes", s.il_episodes, 0, 1000000);
+  geti("il_epochs", s.il_epochs, 0, 10000);
+  getd("il_learning_rate", s.il_learning_rate, 0.0, 10.0);
+  getd("il_safety_space", s.il_safety_space, 0.0, 5.0);
+  geti("rl_episodes", s.rl_episodes, 0, 10000000);
+  getd("rl_learning_rate", s.rl_learning_rate, 0.0, 10.0);
+  geti("train_batches", s.train_batches, 0, 100000);
+  geti("batch_size", s.batch_size, 1, 100000);
+  geti("target_update_interval", s.target_update_interval, 1, 10000000);
+  geti("evaluation_interval", s.evaluation_interval, 1, 10000000);
+  geti("val_cases", s.val_cases, 0, 100);
+  geti("capacity", s.capacity, 1, 10000000);
+  getd("epsilon_start", s.epsilon_start, 0.0, 1.0);
+  getd("epsilon_end", s.epsilon_end, 0.0, 1.0);
+  geti("epsilon_decay", s.epsilon_decay, 1, 10000000);
+  getd("momentum", s.momentum, 0.0, 1.0);
+  geti("checkpoint_interval", s.checkpoint_interval, 1, 10000000);
+  return s;
+}
+
+namespace {
+
+// Replay memory: a ring buffer of (joint state rows, value), CrowdNav's ReplayMemory.
+class Memory {
+ public:
+  Memory(int capacity, int humans, int dim)
+      : states_(torch::zeros({capacity, humans, dim})), values_(torch::zeros({capacity})), humans_(humans), dim_(dim) {}
+
+  void push(const float* rows, float value) {
+    const int64_t slot = head_;
+    std::memcpy(states_[slot].data_ptr<float>(), rows, sizeof(float) * static_cast<std::size_t>(humans_ * dim_));
+    values_[slot] = value;
+    head_ = (head_ + 1) % states_.size(0);
+    size_ = std::min<int64_t>(size_ + 1, states_.size(0));
+  }
+  int64_t size() const { return size_; }
+  const torch::Tensor& states() const { return states_; }
+  const torch::Tensor& values() const { return values_; }
+  torch::Tensor& mutable_states() { return states_; }
+  torch::Tensor& mutable_values() { return values_; }
+  int64_t head() const { return head_; }
+  void restore(int64_t size, int64_t head) {
+    size_ = size;
+    head_ = head;
+  }
+
+ private:
+  torch::Tensor states_, values_;
+  int humans_, dim_;
+  int64_t head_ = 0, size_ = 0;
+};
+
+// SGD with momentum, PyTorch's formula (dampening 0, no Nesterov): buf = m*buf + g; p -= lr*buf.
+class Sgd {
+ public:
+  explicit Sgd(const std::vector<torch::Tensor>& params) : params_(params) { reset(); }
+  void reset() {
+    bufs_.clear();
+    for (const auto& p : params_) bufs_.push_back(torch::zeros_like(p));
+  }
+  void step(double lr, double momentum) {
+    torch::NoGradGuard no_grad;
+    for (std::size_t i = 0; i < params_.size(); ++i) {
+      torch::Tensor& p = params_[i];
+      if (!p.grad().defined()) continue;
+      bufs_[i].mul_(momentum).add_(p.grad());
+      p.add_(bufs_[i], -lr);
+      p.mutable_grad().zero_();
+    }
+  }
+  std::vector<torch::Tensor>& buffers() { return bufs_; }
+
+ private:
+  std::vector<torch::Tensor> params_;
+  std::vector<torch::Tensor> bufs_;
+};
+
+// A float-reference value function kept in step with the torch parameters.
+class SyncedFloatValue final : public model::BatchValueFunction {
+ public:
+  explicit SyncedFloatValue(model::Model m) : model_(std::move(m)), net_(model_) {}
+  void sync(const TorchValueNet& net) {
+    net.store_into(model_);
+    net_ = model::ValueNetwork(model_);
+  }
+  void values(const float* rows, int batch, int humans, float* out) override { net_.values(rows, batch, humans, out); }
+
+ private:
+  model::Model model_;
+  model::ValueNetwork net_;
+};
+
+std::string iso_now() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+torch::Tensor string_tensor(const std::string& s) {
+  torch::Tensor t = torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
+  std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
+  return t;
+}
+
+std::string tensor_string(const torch::Tensor& t) {
+  const torch::Tensor c = t.contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), static_cast<std::size_t>(c.numel()));
+}
+
+struct Episode {
+  std::vector<float> rows;  // steps x humans x dim, the pre-action states
+  std::vector<double> rewards;
+  sim::EpisodeOutcome outcome = sim::EpisodeOutcome::kTimeout;
+  double time = 0.0;
+};
+
+class Trainer {
+ public:
+  explicit Trainer(const TrainOptions& o)
+      : o_(o),
+        s_(o.schedule),
+        model_(model::random_model(model::default_architecture(o.policy, o.with_local_map), o.actions, o.env,
+                                   o.lookahead, o.seed)),
+        net_(model_),
+        target_(model_),
+        sgd_(net_.parameters()),
+        acting_(std::make_shared<SyncedFloatValue>(model_)),
+        target_value_(std::make_shared<SyncedFloatValue>(model_)),
+        world_(o.env),
+        gen_(o.seed ^ 0x9e3779b97f4a7c15ull) {
+    model_.gamma = o.gamma;
+    // CADRL trains on one human (multiagent_training = false) and is tested on all.
+    train_humans_ = o.policy == model::PolicyKind::kCadrl ? 1 : o.env.human_num;
+    if (train_humans_ < 1) throw ConfigError("human_num: training needs at least one human");
+    memory_ = std::make_unique<Memory>(s_.capacity, train_humans_, model_.arch.input_dim());
+    checkpoint_ = o.checkpoint_path.empty() ? o.out_path + ".ckpt" : o.checkpoint_path;
+  }
+
+  TrainResult run() {
+    start_ = std::chrono::steady_clock::now();
+    if (o_.resume) load_checkpoint();
+    TrainResult result;
+    if (!il_done_) {
+      if (!imitation()) return stopped(result);
+      il_done_ = true;
+      target_.copy_from(net_);
+      save_checkpoint();
+    }
+    if (!reinforcement()) return stopped(result);
+    result.finished = true;
+    return finish(result);
+  }
+
+ private:
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+  bool out_of_time() const { return o_.max_seconds > 0.0 && elapsed() >= o_.max_seconds; }
+
+  TrainResult stopped(TrainResult& r) {
+    save_checkpoint();
+    std::fprintf(stderr, "[train] stopping early: checkpoint %s (IL %s, RL episode %d); rerun with --resume\n",
+                 checkpoint_.c_str(), il_done_ ? "done" : "in progress", rl_episode_);
+    return finish(r);
+  }
+
+  TrainResult finish(TrainResult& r) {
+    net_.store_into(model_);
+    model_.provenance.source = "trained";
+    model_.provenance.trainer_version = "dsarl 0.1.0";
+    model_.provenance.seed = o_.seed;
+    model_.provenance.schedule = to_json(s_).dump();
+    model_.provenance.wall_seconds = wall_before_ + elapsed();
+    model_.provenance.created = iso_now();
+    json notes = {{"il_loss_first_epoch", first_il_loss_},
+                  {"il_loss_last_epoch", last_il_loss_},
+                  {"validation", history_},
+                  {"rl_episodes_done", rl_episode_},
+                  {"finished", r.finished}};
+    model_.provenance.notes = notes.dump();
+    r.model = model_;
+    r.il_episodes_done = il_done_ ? s_.il_episodes : 0;
+    r.rl_episodes_done = rl_episode_;
+    r.wall_seconds = model_.provenance.wall_seconds;
+    r.first_il_loss = first_il_loss_;
+    r.last_il_loss = last_il_loss_;
+    return r;
+  }
+
+  // Runs one episode of train case `index`, recording the pre-action states.
+  Episode run_episode(sim::RobotPolicy& policy, sim::Phase phase, std::uint32_t index, bool record,
+                      const model::ValuePolicy* value_policy) {
+    Episode ep;
+    world_.reset(phase, index, phase == sim::Phase::kTest ? -1 : train_humans_);
+    policy.begin_episode(world_);
+    const int dim = model_.arch.input_dim();
+    sim::StepResult r;
+    std::vector<float> maps;
+    do {
+      if (record && value_policy == nullptr) {
+        // The demonstrator's state, as CrowdNav's transform() sees it.
+        const auto humans = world_.observation();
+        model::build_local_maps(model_.arch, humans, maps);
+        const std::size_t at = ep.rows.size();
+        ep.rows.resize(at + humans.size() * static_cast<std::size_t>(dim));
+        model::build_joint_rows(model_.arch, world_.robot(), humans, maps, ep.rows.data() + at);
+      }
+      const sim::Vec2d v = policy.act(world_);
+      if (record && value_policy != nullptr) {
+        const auto& rows = value_policy->last_state_rows();
+        ep.rows.insert(ep.rows.end(), rows.begin(), rows.end());
+      }
+      r = world_.step(v);
+      ep.rewards.push_back(r.reward);
+    } while (!r.done);
+    ep.time = world_.global_time();
+    ep.outcome = r.outcome == StepOutcome::kReachGoal   ? sim::EpisodeOutcome::kSuccess
+                 : r.outcome == StepOutcome::kCollision ? sim::EpisodeOutcome::kCollision
+                                                        : sim::EpisodeOutcome::kTimeout;
+    return ep;
+  }
+
+  double discount() const { return std::pow(o_.gamma, o_.env.time_step * o_.env.robot_v_pref); }
+
+  // Mean loss over `batches` batches of random samples (without replacement in a batch).
+  double optimize_batches(int batches, double lr) {
+    if (memory_->size() == 0 || batches == 0) return 0.0;
+    const int64_t n = memory_->size();
+    const int64_t b = std::min<int64_t>(s_.batch_size, n);
+    double total = 0.0;
+    std::vector<int64_t> idx(static_cast<std::size_t>(b));
+    for (int k = 0; k < batches; ++k) {
+      // b distinct indices (Floyd's algorithm).
+      std::vector<int64_t> chosen;
+      chosen.reserve(static_cast<std::size_t>(b));
+      for (int64_t j = n - b; j < n; ++j) {
+        std::uniform_int_distribution<int64_t> u(0, j);
+        const int64_t t = u(gen_);
+        chosen.push_back(std::find(chosen.begin(), chosen.end(), t) == chosen.end() ? t : j);
+      }
+      total += step_on(torch::tensor(chosen, torch::kInt64), lr);
+    }
+    return total / batches;
+  }
+
+  double step_on(const torch::Tensor& index, double lr) {
+    const torch::Tensor x = memory_->states().index_select(0, index);
+    const torch::Tensor y = memory_->values().index_select(0, index);
+    const torch::Tensor loss = torch::mse_loss(net_.forward(x), y);
+    loss.backward();
+    sgd_.step(lr, s_.momentum);
+    return loss.item<double>();
+  }
+
+  // One epoch: every memory sample once, shuffled, in batches (the last may be short).
+  double optimize_epoch(double lr) {
+    const int64_t n = memory_->size();
+    std::vector<int64_t> perm(static_cast<std::size_t>(n));
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), gen_);
+    double total = 0.0;
+    int batches = 0;
+    for (int64_t at = 0; at < n; at += s_.batch_size) {
+      const int64_t end = std::min<int64_t>(n, at + s_.batch_size);
+      std::vector<int64_t> chunk(perm.begin() + at, perm.begin() + end);
+      total += step_on(torch::tensor(chunk, torch::kInt64), lr);
+      ++batches;
+    }
+    return batches > 0 ? total / batches : 0.0;
+  }
+
+  bool imitation() {
+    // Demonstrations: the ORCA robot, with a safety margin when humans cannot see it.
+    sim::OrcaRobotPolicy demonstrator(o_.env.robot_visible ? 0.0 : s_.il_safety_space);
+    const int dim = model_.arch.input_dim();
+    const std::size_t row_block = static_cast<std::size_t>(train_humans_) * dim;
+    tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " IL demos", static_cast<unsigned>(s_.il_episodes), o_.progress);
+    int stored = 0;
+    for (int k = 0; k < s_.il_episodes; ++k) {
+      const Episode ep = run_episode(demonstrator, sim::Phase::kTrain, static_cast<std::uint32_t>(k), true, nullptr);
+      if (ep.outcome != sim::EpisodeOutcome::kTimeout) {  // timeouts are never stored
+        // Discounted Monte-Carlo return from each step.
+        const std::size_t steps = ep.rewards.size();
+        std::vector<double> ret(steps);
+        double acc = 0.0;
+        for (std::size_t i = steps; i-- > 0;) {
+          acc = ep.rewards[i] + discount() * acc;
+          ret[i] = acc;
+        }
+        for (std::size_t i = 0; i < steps; ++i) memory_->push(ep.rows.data() + i * row_block, static_cast<float>(ret[i]));
+        ++stored;
+      }
+      progress.update(static_cast<unsigned>(k + 1), "stored " + std::to_string(stored));
+    }
+    progress.finish();
+    tools::ProgressLine epochs("train " + std::string(model::to_string(o_.policy)) + " IL epochs", static_cast<unsigned>(s_.il_epochs), o_.progress);
+    for (int e = 0; e < s_.il_epochs; ++e) {
+      const double loss = optimize_epoch(s_.il_learning_rate);
+      if (e == 0) first_il_loss_ = loss;
+      last_il_loss_ = loss;
+      char extra[64];
+      std::snprintf(extra, sizeof extra, "loss %.5f", loss);
+      epochs.update(static_cast<unsigned>(e + 1), extra);
+      if (out_of_time()) return false;  // IL restarts on resume; a checkpoint keeps nothing half-done
+    }
+    epochs.finish();
+    std::fprintf(stderr, "[train] IL: %d demonstrations stored (%lld samples), loss %.5f -> %.5f\n", stored,
+                 static_cast<long long>(memory_->size()), first_il_loss_, last_il_loss_);
+    sgd_.reset();  // CrowdNav builds a new optimizer for the RL learning rate
+    return true;
+  }
+
+  json validate_now() {
+    acting_->sync(net_);
+    model::ValuePolicy policy(model_, acting_);
+    policy.set_exploration(false, 0.0);
+    std::vector<sim::EpisodeRecord> recs;
+    for (int c = 0; c < s_.val_cases; ++c) {
+      Episode ep = run_episode(policy, sim::Phase::kVal, static_cast<std::uint32_t>(c), false, nullptr);
+      sim::EpisodeRecord r;
+      r.outcome = ep.outcome;
+      r.time = ep.time;
+      for (std::size_t t = 0; t < ep.rewards.size(); ++t) {
+        r.reward += std::pow(o_.gamma, static_cast<double>(t) * o_.env.time_step * o_.env.robot_v_pref) * ep.rewards[t];
+      }
+      recs.push_back(r);
+    }
+    const sim::RunSummary s = sim::summarize(recs, o_.env);
+    json j = {{"rl_episode", rl_episode_}, {"success", s.success}, {"collision", s.collision},
+              {"nav_time", s.nav_time}, {"reward", s.reward}};
+    std::fprintf(stderr, "[train] validation at RL episode %d: success %.2f collision %.2f time %.2f reward %.4f\n",
+                 rl_episode_, s.success, s.collision, s.nav_time, s.reward);
+    return j;
+  }
+
+  bool reinforcement() {
+    model::ValuePolicy policy(model_, acting_);
+    const int dim = model_.arch.input_dim();
+    const std::size_t row_block = static_cast<std::size_t>(train_humans_) * dim;
+    tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " RL", static_cast<unsigned>(s_.rl_episodes), o_.progress);
+    acting_->sync(net_);
+    target_value_->sync(target_);
+    while (rl_episode_ < s_.rl_episodes) {
+      if (out_of_time() || (o_.stop_at_rl_episode > 0 && rl_episode_ >= o_.stop_at_rl_episode)) return false;
+      const double eps = rl_episode_ < s_.epsilon_decay
+                             ? s_.epsilon_start + (s_.epsilon_end - s_.epsilon_start) / s_.epsilon_decay * rl_episode_
+                             : s_.epsilon_end;
+      if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) history_.push_back(validate_now());
+      policy.set_exploration(true, eps);
+      // Train cases continue after the IL ones (CrowdNav's shared counter).
+      const Episode ep = run_episode(policy, sim::Phase::kTrain,
+                                     static_cast<std::uint32_t>(s_.il_episodes + rl_episode_), true, &policy);
+      recent_.push_back(ep.outcome == sim::EpisodeOutcome::kSuccess ? 1 : 0);
+      if (recent_.size() > 100) recent_.erase(recent_.begin());
+      if (ep.outcome != sim::EpisodeOutcome::kTimeout) {
+        // TD(0) targets from the target network: r_i + gamma_bar * V'(s_{i+1}); the last is r_i.
+        const std::size_t steps = ep.rewards.size();
+        std::vector<float> next_v(steps, 0.0f);
+        if (steps > 1) {
+          target_value_->values(ep.rows.data() + row_block, static_cast<int>(steps - 1), train_humans_, next_v.data());
+        }
+        for (std::size_t i = 0; i < steps; ++i) {
+          const double value = i + 1 == steps ? ep.rewards[i] : ep.rewards[i] + discount() * next_v[i];
+          memory_->push(ep.rows.data() + i * row_block, static_cast<float>(value));
+        }
+      }
+      const double loss = optimize_batches(s_.train_batches, s_.rl_learning_rate);
+      acting_->sync(net_);
+      ++rl_episode_;
+      if (rl_episode_ % s_.target_update_interval == 0) {
+        target_.copy_from(net_);
+        target_value_->sync(target_);
+      }
+      if (rl_episode_ % s_.checkpoint_interval == 0) save_checkpoint();
+      double rate = 0.0;
+      for (int x : recent_) rate += x;
+      char extra[96];
+      std::snprintf(extra, sizeof extra, "eps %.3f  success(last %zu) %.2f  loss %.5f", eps, recent_.size(),
+                    recent_.empty() ? 0.0 : rate / static_cast<double>(recent_.size()), loss);
+      progress.update(static_cast<unsigned>(rl_episode_), extra);
+    }
+    progress.finish();
+    if (s_.val_cases > 0) history_.push_back(validate_now());
+    save_checkpoint();
+    return true;
+  }
+
+  void save_checkpoint() {
+    torch::serialize::OutputArchive a;
+    for (const auto& [name, p] : net_.named_parameters()) a.write("model." + name, p.detach());
+    for (const auto& [name, p] : target_.named_parameters()) a.write("target." + name, p.detach());
+    auto& bufs = sgd_.buffers();
+    for (std::size_t i = 0; i < bufs.size(); ++i) a.write("momentum." + std::to_string(i), bufs[i]);
+    // Only the filled part of the replay memory (a fresh one is mostly zeros).
+    a.write("memory.states", memory_->states().slice(0, 0, memory_->size()));
+    a.write("memory.values", memory_->values().slice(0, 0, memory_->size()));
+    std::ostringstream rng;
+    rng << gen_;
+    const json meta = {{"il_done", il_done_},
+                       {"rl_episode", rl_episode_},
+                       {"memory_size", memory_->size()},
+                       {"memory_head", memory_->head()},
+                       {"wall_seconds", wall_before_ + elapsed()},
+                       {"first_il_loss", first_il_loss_},
+                       {"last_il_loss", last_il_loss_},
+                       {"history", history_},
+                       {"recent", recent_},
+                       {"rng", rng.str()},
+                       {"options", options_json()}};
+    a.write("meta", string_tensor(meta.dump()));
+    const std::string tmp = checkpoint_ + ".tmp";
+    a.save_to(tmp);
+    std::filesystem::rename(tmp, checkpoint_);
+  }
+
+  json options_json() const {
+    return {{"policy", model::to_string(o_.policy)},
+            {"with_local_map", o_.with_local_map},
+            {"env", tools::world_config_to_json(o_.env)},
+            {"actions", {{"speed_samples", o_.actions.speed_samples}, {"rotation_samples", o_.actions.rotation_samples}, {"include_stop", o_.actions.include_stop}}},
+            {"lookahead", model::to_string(o_.lookahead)},
+            {"gamma", o_.gamma},
+            {"seed", o_.seed},
+            {"schedule", to_json(s_)}};
+  }
+
+  void load_checkpoint() {
+    if (!std::filesystem::exists(checkpoint_)) {
+      throw ConfigError("--resume: no checkpoint at " + checkpoint_ + " (start without --resume)");
+    }
+    torch::serialize::InputArchive a;
+    a.load_from(checkpoint_);
+    // A fresh tensor for every read: InputArchive::read re-seats a defined
+    // tensor onto the stored one, which would alias earlier reads.
+    auto read = [&](const std::string& key) {
+      torch::Tensor t;
+      a.read(key, t);
+      return t;
+    };
+    const json meta = json::parse(tensor_string(read("meta")));
+    if (meta.at("options") != options_json()) {
+      throw ConfigError("--resume: checkpoint " + checkpoint_ + " was made with other options: " + meta.at("options").dump());
+    }
+    torch::NoGradGuard no_grad;
+    for (auto& [name, p] : net_.named_parameters()) p.copy_(read("model." + name));
+    for (auto& [name, p] : target_.named_parameters()) p.copy_(read("target." + name));
+    auto& bufs = sgd_.buffers();
+    for (std::size_t i = 0; i < bufs.size(); ++i) bufs[i].copy_(read("momentum." + std::to_string(i)));
+    const int64_t size = meta.at("memory_size").get<int64_t>();
+    const torch::Tensor states = read("memory.states");
+    const torch::Tensor values = read("memory.values");
+    if (states.size(0) != size || values.size(0) != size) {
+      throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (memory size)");
+    }
+    memory_->mutable_states().slice(0, 0, size).copy_(states);
+    memory_->mutable_values().slice(0, 0, size).copy_(values);
+    memory_->restore(size, meta.at("memory_head").get<int64_t>());
+    il_done_ = meta.at("il_done").get<bool>();
+    rl_episode_ = meta.at("rl_episode").get<int>();
+    wall_before_ = meta.at("wall_seconds").get<double>();
+    first_il_loss_ = meta.at("first_il_loss").get<double>();
+    last_il_loss_ = meta.at("last_il_loss").get<double>();
+    history_ = meta.at("history");
+    recent_ = meta.at("recent").get<std::vector<int>>();
+    std::istringstream rng(meta.at("rng").get<std::string>());
+    rng >> gen_;
+    std::fprintf(stderr, "[train] resumed from %s: IL %s, RL episode %d, %.0f s so far\n", checkpoint_.c_str(),
+                 il_done_ ? "done" : "to redo", rl_episode_, wall_before_);
+    if (!il_done_) {  // IL is redone from scratch; drop any partial state
+      memory_->restore(0, 0);
+    }
+  }
+
+  TrainOptions o_;
+  Schedule s_;
+  model::Model model_;
+  TorchValueNet net_, target_;
+  Sgd sgd_;
+  std::shared_ptr<SyncedFloatValue> acting_, target_value_;
+  sim::CrowdWorld world_;
+  std::mt19937_64 gen_;
+  std::unique_ptr<Memory> memory_;
+  int train_humans_ = 5;
+  std::string checkpoint_;
+  bool il_done_ = false;
+  int rl_episode_ = 0;
+  double wall_before_ = 0.0;
+  double first_il_loss_ = 0.0, last_il_loss_ = 0.0;
+  json history_ = json::array();
+  std::vector<int> recent_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace
+
+namespace {
+// OpenBLAS runs its own thread pool beside torch's; at these matrix sizes the
+// two fight (3x slower on 2 cores), so it gets the same thread count.
+void set_blas_threads(int n) {
+  using SetThreads = void (*)(int);
+  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(n);
+}
+}  // namespace
+
+TrainResult train(const TrainOptions& options) {
+  sim::validate(options.env);
+  if (!options.actions.valid()) throw ConfigError("actions: speed_samples must be in [1, 16], rotation_samples in [1, 64]");
+  if (options.out_path.empty()) throw ConfigError("--out: a weights file path is required");
+  if (options.threads < 1 || options.threads > 64) throw ConfigError("--threads: must be in [1, 64]");
+  torch::set_num_threads(options.threads);
+  set_blas_threads(options.threads);
+  torch::manual_seed(options.seed);
+  at::globalContext().setUserEnabledMkldnn(false);
+  Trainer t(options);
+  return t.run();
+}
+
+}  // namespace dsarl::trainer

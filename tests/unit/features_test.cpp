@@ -1,0 +1,102 @@
+// The one definition of state features and actions (runtime/features.hpp,
+// runtime/action_space.hpp) against CrowdNav's formulas.
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "dsarl/runtime/action_space.hpp"
+#include "dsarl/runtime/features.hpp"
+
+namespace dsarl {
+namespace {
+
+TEST(ActionSpace, PaperSpaceHas80ActionsInHeadingMajorOrder) {
+  ActionSpaceSpec spec;
+  EXPECT_EQ(spec.count(), 80);
+  std::vector<ActionVelocity> t(80);
+  build_action_table(spec, 1.0, t.data());
+  // Speeds of CrowdNav's build_action_space (numpy values, crowdnav.md §6).
+  const double speeds[] = {0.12885124808584156, 0.2862305178902687, 0.47845399210662953, 0.7132362736976232, 1.0};
+  for (int s = 0; s < 5; ++s) {
+    EXPECT_NEAR(t[s].vx, speeds[s], 1e-15) << s;  // heading 0: along +x
+    EXPECT_NEAR(t[s].vy, 0.0, 1e-15);
+  }
+  // Index 5..9: heading pi/8.
+  EXPECT_NEAR(t[9].vx, std::cos(M_PI / 8), 1e-15);
+  EXPECT_NEAR(t[9].vy, std::sin(M_PI / 8), 1e-15);
+  // Last: heading 15 pi / 8, full speed.
+  EXPECT_NEAR(t[79].vx, std::cos(15 * M_PI / 8), 1e-15);
+  EXPECT_NEAR(t[79].vy, std::sin(15 * M_PI / 8), 1e-15);
+}
+
+TEST(ActionSpace, CrowdNavSpaceHasTheStopActionFirst) {
+  ActionSpaceSpec spec;
+  spec.include_stop = true;
+  EXPECT_EQ(spec.count(), 81);
+  const ActionVelocity stop = action_velocity(spec, 0, 1.0);
+  EXPECT_EQ(stop.vx, 0.0);
+  EXPECT_EQ(stop.vy, 0.0);
+  const ActionVelocity first = action_velocity(spec, 1, 1.0);
+  EXPECT_NEAR(first.vx, 0.12885124808584156, 1e-15);
+  // Speeds scale with v_pref.
+  EXPECT_NEAR(action_velocity(spec, 5, 0.5).vx, 0.5, 1e-15);
+}
+
+TEST(Features, RotatePutsTheGoalOnTheXAxis) {
+  // Robot at (1, 1) heading for (1, 5): rot = pi/2. Human at (2, 3) moving (-1, 0).
+  RobotFeatureState<double> r{1, 1, 0.5, 0.0, 0.3, 1, 5, 1.0, 0.7};
+  HumanFeatureState<double> h{2, 3, -1, 0, 0.4};
+  double out[kJointDim];
+  rotate(r, h, out);
+  EXPECT_NEAR(out[0], 4.0, 1e-12);    // dg
+  EXPECT_EQ(out[1], 1.0);             // v_pref
+  EXPECT_EQ(out[2], 0.0);             // theta: holonomic
+  EXPECT_EQ(out[3], 0.3);             // radius
+  EXPECT_NEAR(out[4], 0.0, 1e-12);    // robot velocity (0.5, 0) rotated by -pi/2 -> (0, -0.5)
+  EXPECT_NEAR(out[5], -0.5, 1e-12);
+  EXPECT_NEAR(out[6], 2.0, 1e-12);    // human relative position (1, 2) -> (2, -1)
+  EXPECT_NEAR(out[7], -1.0, 1e-12);
+  EXPECT_NEAR(out[8], 0.0, 1e-12);    // human velocity (-1, 0) -> (0, 1)
+  EXPECT_NEAR(out[9], 1.0, 1e-12);
+  EXPECT_EQ(out[10], 0.4);            // radius1
+  EXPECT_NEAR(out[11], std::sqrt(5.0), 1e-12);  // da: centre distance
+  EXPECT_NEAR(out[12], 0.7, 1e-12);   // radius sum
+}
+
+TEST(Features, LocalMapCellsAndVelocities) {
+  // Human 0 at the origin heading +y; in its frame (x-axis = heading):
+  //  human 1 at (0, 1.5) world = 1.5 m ahead -> x' = 1.5, y' = 0 -> cell ix = 3, iy = 2
+  //  human 2 at (-0.5, 0.5) world -> x' = 0.5, y' = 0.5 -> ix = 2, iy = 2 (same row)
+  //  human 3 far away -> dropped
+  std::vector<HumanFeatureState<double>> hs = {
+      {0, 0, 0, 1, 0.3}, {0, 1.5, 1, 0, 0.3}, {-0.5, 0.5, 0, 2, 0.3}, {10, 10, 0, 0, 0.3}};
+  LocalMapSpec spec;
+  std::vector<double> m(spec.size());
+  local_map(hs.data(), 4, 0, spec, m.data());
+  const int c1 = 4 * 2 + 3, c2 = 4 * 2 + 2;
+  EXPECT_EQ(m[3 * c1], 1.0);
+  // Velocity (1, 0) in the frame of heading +y: angle -pi/2 -> (0, -1).
+  EXPECT_NEAR(m[3 * c1 + 1], 0.0, 1e-12);
+  EXPECT_NEAR(m[3 * c1 + 2], -1.0, 1e-12);
+  EXPECT_EQ(m[3 * c2], 1.0);
+  EXPECT_NEAR(m[3 * c2 + 1], 2.0, 1e-12);  // (0, 2) along the heading
+  EXPECT_NEAR(m[3 * c2 + 2], 0.0, 1e-12);
+  double occupied = 0;
+  for (int c = 0; c < 16; ++c) occupied += m[3 * c];
+  EXPECT_EQ(occupied, 2.0);
+}
+
+TEST(Features, LocalMapAveragesACellsVelocities) {
+  std::vector<HumanFeatureState<double>> hs = {{0, 0, 1, 0, 0.3}, {0.2, 0.2, 1, 0, 0.3}, {0.3, 0.1, 0, 1, 0.3}};
+  LocalMapSpec spec;
+  std::vector<double> m(spec.size());
+  local_map(hs.data(), 3, 0, spec, m.data());
+  const int c = 4 * 2 + 2;  // both in [0, 1) x [0, 1)
+  EXPECT_EQ(m[3 * c], 1.0);
+  EXPECT_NEAR(m[3 * c + 1], 0.5, 1e-12);
+  EXPECT_NEAR(m[3 * c + 2], 0.5, 1e-12);
+}
+
+}  // namespace
+}  // namespace dsarl
