@@ -15,7 +15,8 @@ Model random_model(const Architecture& arch, const ActionSpaceSpec& actions, con
   m.provenance.source = "random-init";
   m.provenance.seed = seed;
   std::mt19937_64 gen(seed);
-  for (const auto& [name, shape] : expected_tensors(arch)) {  // std::map: name order, so deterministic
+  const auto expected = expected_tensors(arch);
+  for (const auto& [name, shape] : expected) {  // std::map: name order, so deterministic
     Tensor t;
     t.shape = shape;
     // Linear: fan_in = weight's second dim (bias shares its layer's). LSTM: 1/sqrt(hidden).
@@ -24,7 +25,7 @@ Model random_model(const Architecture& arch, const ActionSpaceSpec& actions, con
       bound = 1.0 / std::sqrt(static_cast<double>(arch.lstm_hidden));
     } else {
       const std::string layer = name.substr(0, name.rfind('.'));
-      const auto& w = expected_tensors(arch).at(layer + ".weight");
+      const auto& w = expected.at(layer + ".weight");
       bound = 1.0 / std::sqrt(static_cast<double>(w[1]));
     }
     std::uniform_real_distribution<double> u(-bound, bound);
