@@ -4,6 +4,7 @@ add_library(dsarl_tools
   src/env_config.cpp
   src/eval.cpp
   src/progress.cpp
+  src/tables.cpp
   src/trajectory_figure.cpp
   src/model/model.cpp
   src/model/value_net.cpp
@@ -23,7 +24,8 @@ target_link_libraries(dsarl PRIVATE dsarl_tools CLI11::CLI11)
 dsarl_warnings(dsarl)
 
 if(Torch_FOUND)
-  add_library(dsarl_trainer src/trainer/torch_value_net.cpp src/trainer/trainer.cpp)
+  add_library(dsarl_trainer src/trainer/torch_value_net.cpp src/trainer/trainer.cpp
+    src/model/crowdnav_import.cpp)
   target_link_libraries(dsarl_trainer PUBLIC dsarl_tools ${TORCH_LIBRARIES})
   dsarl_warnings(dsarl_trainer)
   target_link_libraries(dsarl PRIVATE dsarl_trainer)

@@ -39,13 +39,19 @@ EpisodeRecord run_episode(CrowdWorld& world, RobotPolicy& policy, Phase phase, s
     }
   };
   if (options.trajectory != nullptr) options.trajectory->clear();
+  RewardParams crowdnav = world.config().reward, paper = world.config().reward;
+  crowdnav.kind = RewardKind::kCrowdNav;
+  paper.kind = RewardKind::kPaper;
   StepResult r;
   do {
     record();
     const Vec2d v = policy.act(world);
     r = world.step(v);
     // explorer.py: pow(gamma, t * time_step * v_pref) * reward, same order.
-    rec.reward += std::pow(options.gamma, rec.steps * dt * v_pref) * r.reward;
+    const double discount = std::pow(options.gamma, rec.steps * dt * v_pref);
+    rec.reward += discount * r.reward;
+    rec.reward_crowdnav += discount * reward_for(crowdnav, r.outcome, r.dmin, dt);
+    rec.reward_paper += discount * reward_for(paper, r.outcome, r.dmin, dt);
     rec.min_separation = std::min(rec.min_separation, r.dmin);
     if (r.outcome == StepOutcome::kDanger) {
       ++rec.danger_steps;
@@ -88,6 +94,8 @@ RunSummary summarize(const std::vector<EpisodeRecord>& records, const WorldConfi
         break;
     }
     reward += r.reward;
+    s.reward_crowdnav += r.reward_crowdnav;
+    s.reward_paper += r.reward_paper;
     danger += r.danger_steps;
     danger_dist += r.danger_dist_sum;
     s.min_separation = std::min(s.min_separation, r.min_separation);
@@ -98,6 +106,8 @@ RunSummary summarize(const std::vector<EpisodeRecord>& records, const WorldConfi
   s.timeout = timeout / n;
   s.nav_time = success > 0 ? success_time / success : config.time_limit;
   s.reward = reward / n;
+  s.reward_crowdnav /= n;
+  s.reward_paper /= n;
   const double num_steps = total_time / config.time_step;
   s.discomfort_frequency = num_steps > 0.0 ? danger / num_steps : 0.0;
   s.mean_danger_dist = danger > 0 ? danger_dist / danger : 0.0;

@@ -100,6 +100,8 @@ nlohmann::json to_json(const EvalReport& r) {
                      {"outcome", sim::to_string(e.outcome)},
                      {"time", e.time},
                      {"reward", e.reward},
+                     {"reward_crowdnav", e.reward_crowdnav},
+                     {"reward_paper", e.reward_paper},
                      {"steps", e.steps},
                      {"danger_steps", e.danger_steps},
                      {"min_separation", finite_or_null(e.min_separation)}});
@@ -122,6 +124,8 @@ nlohmann::json to_json(const EvalReport& r) {
                 {"timeout", s.timeout},
                 {"nav_time", s.nav_time},
                 {"reward", s.reward},
+                {"reward_crowdnav", s.reward_crowdnav},
+                {"reward_paper", s.reward_paper},
                 {"discomfort_frequency", s.discomfort_frequency},
                 {"mean_danger_distance", s.mean_danger_dist},
                 {"min_separation", finite_or_null(s.min_separation)}}},

@@ -17,8 +17,10 @@
 #include "dsarl/sim/episode.hpp"
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/eval.hpp"
+#include "dsarl/tools/tables.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
 #ifdef DSARL_HAVE_TORCH
+#include "dsarl/model/crowdnav_import.hpp"
 #include "dsarl/trainer/trainer.hpp"
 #endif
 
@@ -198,6 +200,19 @@ int main(int argc, char** argv) {
   valuec->add_option("--policy", value_weights, "weights file")->required();
   valuec->add_option("--input", value_input, "JSON array [batch][humans][input_dim] of joint-state rows")->required();
 
+  // tables
+  CLI::App* tablesc = app.add_subcommand("tables", "the paper's Tables 1 and 2: ORCA and every trained model over the test cases, beside the paper's numbers");
+  dsarl::tools::TablesOptions tables_opts;
+  bool tables_no_oracle = false, tables_quiet = false;
+  tablesc->add_option("--weights", tables_opts.weights_dir, "folder with {cadrl,lstm_rl,sarl,dsarl}_{invisible,visible}.json")
+      ->check(CLI::ExistingDirectory)
+      ->capture_default_str();
+  tablesc->add_option("--markdown", tables_opts.markdown_out, "also write the tables as Markdown to this file");
+  tablesc->add_option("--cases", tables_opts.cases, "test cases per row")->check(CLI::Range(1u, 500u))->capture_default_str();
+  tablesc->add_flag("--no-oracle", tables_no_oracle, "skip the oracle-lookahead rows of SARL and DSARL");
+  tablesc->add_flag("--cards", tables_opts.write_cards, "write each model's card (weights/NAME.md) with its rows");
+  tablesc->add_flag("--quiet", tables_quiet, "no progress line");
+
   // train
   CLI::App* trainc = app.add_subcommand("train", "train a value network (imitation, then RL) and write a weights file");
   WorldArgs train_world;
@@ -228,6 +243,23 @@ int main(int argc, char** argv) {
   int train_stop_at = 0;
   trainc->add_option("--stop-at-episode", train_stop_at, "stop with a checkpoint once this many RL episodes are done (0: run to the end)")
       ->check(CLI::Range(0, 100000000));
+
+  // import-crowdnav
+  CLI::App* importc = app.add_subcommand(
+      "import-crowdnav", "convert a CrowdNav SARL / OM-SARL model (torch.save'd state_dict, e.g. rl_model.pth) to a weights file");
+  std::string import_pth, import_policy, import_out;
+  importc->add_option("MODEL.pth", import_pth, "CrowdNav's saved value network (torch.save(model.state_dict()), zip format, PyTorch >= 1.6)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  importc->add_option("--policy", import_policy,
+                      "sarl: plain SARL (input 13); om-sarl: SARL with the occupancy map, with_om = true (input 61)")
+      ->required()
+      ->check(CLI::IsMember({"sarl", "om-sarl"}));
+  importc->add_option("--out", import_out, "weights file to write (e.g. weights/sarl_crowdnav.json)")->required();
+  importc->footer(
+      "The weights file gets CrowdNav's 81 actions (stop included), oracle lookahead (query_env = true), gamma 0.9 "
+      "and CrowdNav's default world. CrowdNav's attention softmax masks exact-zero scores and does not subtract the "
+      "maximum; ours subtracts it (the same values for non-zero scores).");
 
   std::string names;
   bool known = false;
@@ -304,6 +336,12 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (valuec->parsed()) return run_value(value_weights, value_input);
+    if (tablesc->parsed()) {
+      tables_opts.oracle_rows = !tables_no_oracle;
+      tables_opts.progress = !tables_quiet;
+      dsarl::tools::make_tables(tables_opts);
+      return 0;
+    }
     if (trainc->parsed()) {
 #ifdef DSARL_HAVE_TORCH
       dsarl::trainer::TrainOptions to;
@@ -338,6 +376,18 @@ int main(int argc, char** argv) {
       return 0;
 #else
       std::fprintf(stderr, "dsarl: error: train: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");
+      return kExitUsage;
+#endif
+    }
+    if (importc->parsed()) {
+#ifdef DSARL_HAVE_TORCH
+      const dsarl::model::Model m = dsarl::model::import_crowdnav_sarl(import_pth, import_policy == "om-sarl");
+      dsarl::model::save_model(import_out, m);
+      std::printf("imported %s (%s, input %d, %zu tensors); wrote %s\n", import_pth.c_str(), import_policy.c_str(),
+                  m.arch.input_dim(), m.tensors.size(), import_out.c_str());
+      return 0;
+#else
+      std::fprintf(stderr, "dsarl: error: import-crowdnav: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");
       return kExitUsage;
 #endif
     }

@@ -31,9 +31,15 @@ void ProgressLine::update(unsigned done, const std::string& extra) {
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
   const double eta = rate > 0.0 ? (total_ - done) / rate : 0.0;
-  std::fprintf(stderr, "%s[%s] %u/%u  %.1f/s  elapsed %.1fs  ETA %.1fs%s%s%s", tty_ ? "\r\033[K" : "",
-               label_.c_str(), done, total_, rate, elapsed, eta, extra.empty() ? "" : "  ", extra.c_str(),
-               tty_ ? "" : "\n");
+  // Slow items (training epochs) read better as seconds per item.
+  char speed[32];
+  if (rate >= 1.0 || rate == 0.0) {
+    std::snprintf(speed, sizeof speed, "%.1f/s", rate);
+  } else {
+    std::snprintf(speed, sizeof speed, "%.1f s each", 1.0 / rate);
+  }
+  std::fprintf(stderr, "%s[%s] %u/%u  %s  elapsed %.0fs  ETA %.0fs%s%s%s", tty_ ? "\r\033[K" : "", label_.c_str(), done,
+               total_, speed, elapsed, eta, extra.empty() ? "" : "  ", extra.c_str(), tty_ ? "" : "\n");
   std::fflush(stderr);
 }
 

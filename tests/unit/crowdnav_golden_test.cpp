@@ -80,6 +80,21 @@ TEST(CrowdNavGolden, OrcaVisiblePaperRewardCaseByCase) {
   expect_same_as_crowdnav("orca_visible_paperreward.csv", true, RewardKind::kPaper);
 }
 
+TEST(CrowdNavGolden, EachEpisodeIsScoredByBothRewardFunctions) {
+  // A world with CrowdNav's reward also reports the paper's score of the same episode.
+  const std::vector<Row> paper = read_csv("orca_invisible_paperreward.csv");
+  const std::vector<Row> crowdnav = read_csv("orca_invisible.csv");
+  ASSERT_EQ(paper.size(), 500u);
+  CrowdWorld world(WorldConfig{});
+  OrcaRobotPolicy robot;
+  for (std::size_t k = 0; k < paper.size(); ++k) {
+    const EpisodeRecord e = run_episode(world, robot, Phase::kTest, static_cast<std::uint32_t>(k));
+    EXPECT_NEAR(e.reward_paper, std::stod(paper[k].at("reward")), 1e-12) << k;
+    EXPECT_NEAR(e.reward_crowdnav, std::stod(crowdnav[k].at("reward")), 1e-12) << k;
+    EXPECT_EQ(e.reward_crowdnav, e.reward);
+  }
+}
+
 // Step-by-step dynamics: every position and velocity of every agent, bit for bit.
 void expect_same_trajectory(const std::string& file, bool visible, std::uint32_t index) {
   const std::vector<Row> ref = read_csv(file);

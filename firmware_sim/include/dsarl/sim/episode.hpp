@@ -43,7 +43,10 @@ struct EpisodeRecord {
   std::uint32_t seed = 0;
   EpisodeOutcome outcome = EpisodeOutcome::kTimeout;
   double time = 0.0;             // env.global_time at the end (includes the last step)
-  double reward = 0.0;           // sum_t gamma^(t * dt * v_pref) * r_t
+  double reward = 0.0;           // sum_t gamma^(t * dt * v_pref) * r_t, with the world's reward function
+  // The same episode scored by each reward function (the world's is one of them).
+  double reward_crowdnav = 0.0;
+  double reward_paper = 0.0;
   int steps = 0;
   int danger_steps = 0;          // steps whose outcome was Danger (too close)
   double danger_dist_sum = 0.0;  // sum of dmin over danger steps
@@ -69,7 +72,8 @@ struct RunSummary {
   int cases = 0;
   double success = 0.0, collision = 0.0, timeout = 0.0;  // rates
   double nav_time = 0.0;   // mean time over successes (time_limit if none)
-  double reward = 0.0;     // mean discounted cumulative reward
+  double reward = 0.0;     // mean discounted cumulative reward (the world's reward function)
+  double reward_crowdnav = 0.0, reward_paper = 0.0;  // the same, scored by each function
   // CrowdNav's "frequency of being in danger": danger steps over all steps,
   // timeouts counted at time_limit.
   double discomfort_frequency = 0.0;
