@@ -7,6 +7,7 @@ packages=(
   build-essential cmake ninja-build git
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libeigen3-dev
+  libtorch-dev libopenblas0-pthread python3-torch
 )
 
 missing=()

@@ -12,7 +12,7 @@ add_executable(dsarl_unit_tests
 target_link_libraries(dsarl_unit_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 dsarl_warnings(dsarl_unit_tests)
-gtest_discover_tests(dsarl_unit_tests)
+gtest_discover_tests(dsarl_unit_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
 # Integration tests run the real `dsarl` program.
 add_executable(dsarl_cli_tests integration/cli_test.cpp)
@@ -24,11 +24,21 @@ if(Torch_FOUND)
   target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_HAVE_TORCH=1)
 endif()
 dsarl_warnings(dsarl_cli_tests)
-gtest_discover_tests(dsarl_cli_tests)
+gtest_discover_tests(dsarl_cli_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
 if(Torch_FOUND)
   add_executable(dsarl_trainer_tests unit/torch_net_test.cpp unit/trainer_test.cpp)
   target_link_libraries(dsarl_trainer_tests PRIVATE dsarl_trainer GTest::gtest_main)
   dsarl_warnings(dsarl_trainer_tests)
-  gtest_discover_tests(dsarl_trainer_tests)
+  gtest_discover_tests(dsarl_trainer_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+
+  # `dsarl import-crowdnav` against CrowdNav's own forward pass (PyTorch, run by
+  # /usr/bin/python3; the test skips itself if that python has no torch).
+  add_executable(dsarl_crowdnav_import_tests integration/crowdnav_import_test.cpp)
+  target_link_libraries(dsarl_crowdnav_import_tests PRIVATE dsarl_trainer GTest::gtest_main)
+  target_compile_definitions(dsarl_crowdnav_import_tests PRIVATE DSARL_CLI="$<TARGET_FILE:dsarl>"
+    DSARL_CROWDNAV_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/integration/make_crowdnav_sarl.py")
+  add_dependencies(dsarl_crowdnav_import_tests dsarl)
+  dsarl_warnings(dsarl_crowdnav_import_tests)
+  gtest_discover_tests(dsarl_crowdnav_import_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 endif()
