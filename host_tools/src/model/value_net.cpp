@@ -100,6 +100,31 @@ void ValueNetwork::apply(const Mlp& mlp, const std::vector<float>& x, int rows, 
   }
 }
 
+namespace {
+// Rows [batch][humans][dim] -> [batch][humans][dim (+ dim)]: each row, then
+// (with `append_mean`) the mean of its batch element's rows.
+void with_group_mean(const std::vector<float>& x, int batch, int humans, int dim, bool append_mean,
+                     std::vector<float>& out) {
+  const int width = append_mean ? 2 * dim : dim;
+  out.resize(static_cast<std::size_t>(batch) * humans * width);
+  std::vector<float> mean(static_cast<std::size_t>(dim));
+  for (int b = 0; b < batch; ++b) {
+    const float* group = x.data() + static_cast<std::size_t>(b) * humans * dim;
+    std::fill(mean.begin(), mean.end(), 0.0f);
+    for (int i = 0; i < humans; ++i) {
+      for (int k = 0; k < dim; ++k) mean[static_cast<std::size_t>(k)] += group[static_cast<std::size_t>(i) * dim + k];
+    }
+    for (float& v : mean) v /= static_cast<float>(humans);
+    for (int i = 0; i < humans; ++i) {
+      float* dst = out.data() + (static_cast<std::size_t>(b) * humans + i) * width;
+      const float* row = group + static_cast<std::size_t>(i) * dim;
+      std::copy(row, row + dim, dst);
+      if (append_mean) std::copy(mean.begin(), mean.end(), dst + dim);
+    }
+  }
+}
+}  // namespace
+
 void ValueNetwork::values(const float* rows, int batch, int humans, float* out, AttentionWeights* att) const {
   const int dim = arch_.input_dim();
   const int total = batch * humans;
@@ -163,42 +188,14 @@ void ValueNetwork::values(const float* rows, int batch, int humans, float* out, 
   apply(mlp2_, e, total, p, scratch);
   const int ed = mlp1_.out_dim();
   const int pd = mlp2_.out_dim();
-  // Attention inputs [e_i, mean e] (or e_i alone without the global state).
-  const int ain = arch_.with_global_state ? 2 * ed : ed;
-  std::vector<float> a_in(static_cast<std::size_t>(total) * ain);
-  for (int b = 0; b < batch; ++b) {
-    std::vector<float> mean(ed, 0.0f);
-    for (int i = 0; i < humans; ++i) {
-      const float* ei = e.data() + (static_cast<std::size_t>(b) * humans + i) * ed;
-      for (int k = 0; k < ed; ++k) mean[k] += ei[k];
-    }
-    for (float& v : mean) v /= static_cast<float>(humans);
-    for (int i = 0; i < humans; ++i) {
-      float* dst = a_in.data() + (static_cast<std::size_t>(b) * humans + i) * ain;
-      const float* ei = e.data() + (static_cast<std::size_t>(b) * humans + i) * ed;
-      std::copy(ei, ei + ed, dst);
-      if (arch_.with_global_state) std::copy(mean.begin(), mean.end(), dst + ed);
-    }
-  }
-  std::vector<float> alpha;
+  // Attention inputs [e_i, mean e] (or e_i alone without the global state),
+  // and for DSARL's second pass [p_i, mean p].
+  std::vector<float> a_in, alpha, beta;
+  with_group_mean(e, batch, humans, ed, arch_.with_global_state, a_in);
   apply(attention_, a_in, total, alpha, scratch);
-  std::vector<float> beta;
   if (arch_.kind == PolicyKind::kDsarl) {
-    std::vector<float> b_in(static_cast<std::size_t>(total) * 2 * pd);
-    for (int b = 0; b < batch; ++b) {
-      std::vector<float> mean(pd, 0.0f);
-      for (int i = 0; i < humans; ++i) {
-        const float* pi = p.data() + (static_cast<std::size_t>(b) * humans + i) * pd;
-        for (int k = 0; k < pd; ++k) mean[k] += pi[k];
-      }
-      for (float& v : mean) v /= static_cast<float>(humans);
-      for (int i = 0; i < humans; ++i) {
-        float* dst = b_in.data() + (static_cast<std::size_t>(b) * humans + i) * 2 * pd;
-        const float* pi = p.data() + (static_cast<std::size_t>(b) * humans + i) * pd;
-        std::copy(pi, pi + pd, dst);
-        std::copy(mean.begin(), mean.end(), dst + pd);
-      }
-    }
+    std::vector<float> b_in;
+    with_group_mean(p, batch, humans, pd, true, b_in);
     apply(attention2_, b_in, total, beta, scratch);
   }
   const int jd = kSelfDim + pd;
