@@ -169,6 +169,28 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
   EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
 }
 
+TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
+  const auto dir = temp_dir() / "tables_weights";
+  std::filesystem::create_directories(dir);
+  std::ofstream(temp_dir() / "tiny_tables.json")
+      << R"({"il_episodes": 20, "il_epochs": 2, "rl_episodes": 0, "val_cases": 0, "batch_size": 50, "capacity": 2000})";
+  CliRun r = run("train --policy dsarl --quiet --schedule " + (temp_dir() / "tiny_tables.json").string() + " --out " +
+                 (dir / "dsarl_invisible.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto md = temp_dir() / "tables.md";
+  r = run("tables --weights " + dir.string() + " --cases 3 --no-oracle --quiet --cards --markdown " + md.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::stringstream text;
+  text << std::ifstream(md).rdbuf();
+  const std::string t = text.str();
+  EXPECT_NE(t.find("Table 1 (invisible)"), std::string::npos) << t;
+  EXPECT_NE(t.find("Table 2 (visible)"), std::string::npos) << t;
+  EXPECT_NE(t.find("| DSARL | CV |"), std::string::npos) << t;           // the trained model has a row
+  EXPECT_NE(t.find("0.3439"), std::string::npos) << t;                  // beside the paper's DSARL reward
+  EXPECT_NE(t.find("SARL | | not trained yet"), std::string::npos) << t;  // missing models are said so
+  EXPECT_TRUE(std::filesystem::exists(dir / "dsarl_invisible.md"));    // --cards wrote the card
+}
+
 TEST(CliTrain, BadScheduleIsAUsageError) {
   const auto dir = temp_dir();
   std::ofstream(dir / "bad_schedule.json") << R"({"il_epocs": 3})";
