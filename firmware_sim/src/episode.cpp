@@ -114,14 +114,15 @@ RunSummary summarize(const std::vector<EpisodeRecord>& records, const WorldConfi
   return s;
 }
 
-std::vector<EpisodeRecord> run_cases(CrowdWorld& world, RobotPolicy& policy, Phase phase,
-                                     std::uint32_t first, std::uint32_t count, const EpisodeOptions& options,
-                                     const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+std::vector<EpisodeRecord> run_cases(
+    CrowdWorld& world, RobotPolicy& policy, Phase phase, std::uint32_t first, std::uint32_t count,
+    const EpisodeOptions& options,
+    const std::function<void(const EpisodeRecord&, std::uint32_t, std::uint32_t)>& progress) {
   std::vector<EpisodeRecord> out;
   out.reserve(count);
   for (std::uint32_t k = 0; k < count; ++k) {
     out.push_back(run_episode(world, policy, phase, first + k, options));
-    if (progress) progress(k + 1, count);
+    if (progress) progress(out.back(), k + 1, count);
   }
   return out;
 }

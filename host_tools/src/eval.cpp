@@ -72,14 +72,14 @@ EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options) 
   const auto start = std::chrono::steady_clock::now();
   sim::EpisodeOptions eo;
   eo.gamma = options.gamma;
-  report.records.reserve(options.count);
-  for (std::uint32_t k = 0; k < options.count; ++k) {
-    report.records.push_back(sim::run_episode(world, *policy, options.phase, options.first + k, eo));
-    if (report.records.back().outcome == sim::EpisodeOutcome::kSuccess) ++successes;
-    char extra[64];
-    std::snprintf(extra, sizeof extra, "success %.3f", static_cast<double>(successes) / (k + 1));
-    progress.update(k + 1, extra);
-  }
+  report.records = sim::run_cases(
+      world, *policy, options.phase, options.first, options.count, eo,
+      [&](const sim::EpisodeRecord& r, std::uint32_t done, std::uint32_t) {
+        if (r.outcome == sim::EpisodeOutcome::kSuccess) ++successes;
+        char extra[64];
+        std::snprintf(extra, sizeof extra, "success %.3f", static_cast<double>(successes) / done);
+        progress.update(done, extra);
+      });
   progress.finish();
   report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   report.summary = sim::summarize(report.records, config);

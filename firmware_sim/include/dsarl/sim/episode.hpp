@@ -83,10 +83,11 @@ struct RunSummary {
 
 RunSummary summarize(const std::vector<EpisodeRecord>& records, const WorldConfig& config);
 
-// Runs cases [first, first + count) of `phase`; `progress(done, total)` is
-// called after each case.
-std::vector<EpisodeRecord> run_cases(CrowdWorld& world, RobotPolicy& policy, Phase phase,
-                                     std::uint32_t first, std::uint32_t count, const EpisodeOptions& options,
-                                     const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
+// Runs cases [first, first + count) of `phase`; `progress(record, done, total)`
+// is called after each case.
+std::vector<EpisodeRecord> run_cases(
+    CrowdWorld& world, RobotPolicy& policy, Phase phase, std::uint32_t first, std::uint32_t count,
+    const EpisodeOptions& options,
+    const std::function<void(const EpisodeRecord&, std::uint32_t, std::uint32_t)>& progress = {});
 
 }  // namespace dsarl::sim
