@@ -98,5 +98,17 @@ TEST(Features, LocalMapAveragesACellsVelocities) {
   EXPECT_NEAR(m[3 * c + 2], 0.5, 1e-12);
 }
 
+TEST(Features, LocalMapRefusesSpecsBeyondItsFixedCapacity) {
+  std::vector<HumanFeatureState<double>> hs = {{0, 0, 1, 0, 0.3}, {0.2, 0.2, 1, 0, 0.3}};
+  LocalMapSpec big;
+  big.cell_num = kMaxCellNum + 1;  // would overflow the per-cell counters
+  EXPECT_FALSE(valid(big));
+  std::vector<double> m(static_cast<std::size_t>(big.size()), -7.0);
+  local_map(hs.data(), 2, 0, big, m.data());
+  for (double v : m) EXPECT_EQ(v, -7.0);
+  LocalMapSpec ok;
+  EXPECT_TRUE(valid(ok));
+}
+
 }  // namespace
 }  // namespace dsarl

@@ -86,11 +86,17 @@ struct LocalMapSpec {
   int size() const { return cell_num * cell_num * channels; }
 };
 
-inline constexpr int kMaxLocalMapSize = 16 * 16 * 3;
+inline constexpr int kMaxCellNum = 16;
+inline constexpr int kMaxLocalMapSize = kMaxCellNum * kMaxCellNum * 3;
+
+inline bool valid(const LocalMapSpec& s) {
+  return s.cell_num >= 1 && s.cell_num <= kMaxCellNum && (s.channels == 1 || s.channels == 3) && s.cell_size > 0.0;
+}
 
 // Local map of human `i` from the other humans, in i's heading frame.
 // out gets spec.size() values, interleaved per cell [occ, vx, vy, ...].
 // Cells average the rotated velocities of the humans inside; empty cells 0.
+// An invalid spec (see valid()) leaves `out` untouched: it has no defined size.
 template <class T>
 void local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapSpec& spec, T* out) {
   using std::atan2;
@@ -98,8 +104,9 @@ void local_map(const HumanFeatureState<T>* humans, int count, int i, const Local
   using std::floor;
   using std::sin;
   using std::sqrt;
+  if (!valid(spec)) return;
   const int cells = spec.cell_num * spec.cell_num;
-  int members[16 * 16] = {};
+  int members[kMaxCellNum * kMaxCellNum] = {};
   for (int k = 0; k < spec.size(); ++k) out[k] = T(0);
   const HumanFeatureState<T>& me = humans[i];
   const T heading = atan2(me.vy, me.vx);
