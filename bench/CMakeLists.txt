@@ -4,3 +4,16 @@ dsarl_warnings(dsarl_bench_world)
 
 # A smoke run so the suite notices a broken benchmark; it measures nothing.
 add_test(NAME bench_world_smoke COMMAND dsarl_bench_world --benchmark_min_time=0.001)
+
+# Decision latency: generated kernel vs reference fixed point vs float vs libtorch.
+dsarl_generated_kernel(dsarl_bench_kernel_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION q16 NAME dsarl_invisible_q16)
+add_executable(dsarl_bench_decide decide_bench.cpp)
+target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kernel_q16 benchmark::benchmark)
+target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_BENCH_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json")
+if(Torch_FOUND)
+  target_link_libraries(dsarl_bench_decide PRIVATE dsarl_trainer)
+  target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_HAVE_TORCH=1)
+endif()
+dsarl_warnings(dsarl_bench_decide)
+add_test(NAME bench_decide_smoke COMMAND dsarl_bench_decide --benchmark_min_time=0.001)

@@ -1,1 +1,37 @@
-# Nothing to build yet; see README.md.
+# codegen/: the host converter, weights -> generated fixed-point C++ plus a
+# quantization and footprint report (`dsarl codegen`), and the host adapters
+# that run quantized tables through the runtime's engines (`dsarl eval --engine`).
+add_library(dsarl_codegen
+  src/float_graph.cpp
+  src/quantize.cpp
+  src/emit.cpp
+  src/fixed_engine.cpp
+  src/compare.cpp)
+target_include_directories(dsarl_codegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
+dsarl_warnings(dsarl_codegen)
+
+# dsarl_generated_kernel(<target> WEIGHTS <file> PRECISION <q16|q8w16> [NAME <id>] [EPISODES <n>])
+# Runs `dsarl codegen` at build time and builds the generated C++ as a static
+# library <target>, which tests and benchmarks link. The output lives in the
+# build tree only.
+function(dsarl_generated_kernel target)
+  cmake_parse_arguments(G "" "WEIGHTS;PRECISION;NAME;EPISODES" "" ${ARGN})
+  if(NOT G_EPISODES)
+    set(G_EPISODES 5)
+  endif()
+  set(dir ${CMAKE_BINARY_DIR}/generated/${target})
+  add_custom_command(
+    OUTPUT ${dir}/${G_NAME}.cpp ${dir}/${G_NAME}.hpp ${dir}/${G_NAME}_report.md
+    COMMAND dsarl codegen ${G_WEIGHTS} --out ${dir} --precision ${G_PRECISION} --name ${G_NAME}
+            --calibration-episodes ${G_EPISODES} --quiet
+    DEPENDS dsarl ${G_WEIGHTS}
+    COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
+    VERBATIM)
+  add_library(${target} STATIC ${dir}/${G_NAME}.cpp)
+  target_include_directories(${target} PUBLIC ${dir})
+  target_link_libraries(${target} PUBLIC dsarl_runtime)
+  # As on a board: no exceptions, no RTTI in the generated kernel.
+  target_compile_options(${target} PRIVATE -fno-exceptions -fno-rtti)
+  dsarl_warnings(${target})
+endfunction()

@@ -20,7 +20,7 @@ endif()
 dsarl_warnings(dsarl_tools)
 
 add_executable(dsarl src/main.cpp)
-target_link_libraries(dsarl PRIVATE dsarl_tools CLI11::CLI11)
+target_link_libraries(dsarl PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11)
 dsarl_warnings(dsarl)
 
 if(Torch_FOUND)

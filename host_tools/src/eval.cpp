@@ -61,7 +61,7 @@ void validate_case_range(sim::Phase phase, std::uint32_t first, std::uint32_t co
 
 EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options) {
   validate_case_range(options.phase, options.first, options.count);
-  auto policy = make_policy(options.policy, options.lookahead);
+  auto policy = options.policy_factory ? options.policy_factory() : make_policy(options.policy, options.lookahead);
   sim::CrowdWorld world(config);
   EvalReport report;
   report.policy = policy->name();

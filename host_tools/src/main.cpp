@@ -5,12 +5,18 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "dsarl/codegen/compare.hpp"
+#include "dsarl/codegen/emit.hpp"
+#include "dsarl/codegen/fixed_engine.hpp"
+#include "dsarl/codegen/quantize.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
@@ -133,6 +139,44 @@ int run_value(const std::string& weights, const std::string& input) {
   return 0;
 }
 
+std::string read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void print_progress(const char* what, std::uint32_t done, std::uint32_t total, bool quiet) {
+  if (quiet) return;
+  std::fprintf(stderr, "\r[%s] %u/%u", what, done, total);
+  if (done == total) std::fprintf(stderr, "\n");
+}
+
+// A fixed-point engine over `weights`, quantized in memory exactly as
+// `dsarl codegen` would (same calibration), running the hoisted engine that
+// generated code runs.
+std::shared_ptr<dsarl::codegen::DecisionEngine> fixed_engine(const dsarl::model::Model& m, const std::string& precision,
+                                                            const dsarl::codegen::CalibrationOptions& cal, int max_humans,
+                                                            bool quiet) {
+  const dsarl::codegen::Precision p = dsarl::codegen::parse_precision(precision);
+  const dsarl::codegen::Calibration c = dsarl::codegen::calibrate(
+      m, cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); });
+  std::shared_ptr<const dsarl::codegen::QuantizedPolicy> tables = dsarl::codegen::quantize(m, p, c, max_humans);
+  return dsarl::codegen::make_engine(tables, dsarl::codegen::EngineKind::kHoisted);
+}
+
+// Lets a shared engine back a FixedRobotPolicy (which owns its engine).
+class SharedEngine final : public dsarl::codegen::DecisionEngine {
+ public:
+  explicit SharedEngine(std::shared_ptr<dsarl::codegen::DecisionEngine> e) : e_(std::move(e)) {}
+  void decide(const dsarl::q::Observation& o, dsarl::q::Decision& d) override { e_->decide(o, d); }
+  const dsarl::q::Policy& policy() const override { return e_->policy(); }
+
+ private:
+  std::shared_ptr<dsarl::codegen::DecisionEngine> e_;
+};
+
 }  // namespace
 
 // Training is bit-for-bit reproducible only without address-space layout
@@ -174,6 +218,20 @@ int main(int argc, char** argv) {
   eval->add_option("--gamma", eo.gamma, "discount of the cumulative reward")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   eval->add_option("--json", eval_json, "write the summary and per-case records to this JSON file");
   eval->add_flag("--quiet", eval_quiet, "no progress line");
+  std::string eval_engine = "float";
+  int eval_max_humans = 10;
+  dsarl::codegen::CalibrationOptions eval_cal;
+  eval->add_option("--engine", eval_engine,
+                   "learned policies: float (reference network) or q16 / q8w16 (fixed-point kernel, quantized in memory "
+                   "exactly as `dsarl codegen` does; constant-velocity lookahead)")
+      ->check(CLI::IsMember({"float", "q16", "q8w16"}))
+      ->capture_default_str();
+  eval->add_option("--max-humans", eval_max_humans, "fixed-point engines: humans valued (nearest first)")
+      ->check(CLI::Range(1, dsarl::q::kObservationCapacity))
+      ->capture_default_str();
+  eval->add_option("--calibration-episodes", eval_cal.episodes, "fixed-point engines: training episodes to calibrate on")
+      ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
 
   // sim
   CLI::App* simc = app.add_subcommand("sim", "run one case, write its trajectory (CSV) and a figure (SVG)");
@@ -193,6 +251,55 @@ int main(int argc, char** argv) {
   simc->add_option("--case", sim_case, "case index within the phase")->required();
   simc->add_option("--trajectory", sim_csv, "write per-step positions and velocities to this CSV file");
   simc->add_option("--figure", sim_svg, "draw the episode (circles with time stamps, robot in yellow) to this SVG file");
+
+  // codegen
+  CLI::App* codegenc = app.add_subcommand(
+      "codegen", "convert a weights file into generated fixed-point C++ (decide() over every action) plus a report");
+  std::string cg_weights, cg_out, cg_precision = "q16", cg_name;
+  int cg_max_humans = 10;
+  bool cg_quiet = false;
+  dsarl::codegen::CalibrationOptions cg_cal;
+  codegenc->add_option("weights", cg_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
+  codegenc->add_option("--out", cg_out, "output directory for NAME.hpp, NAME.cpp, NAME_report.md and NAME_report.json")->required();
+  codegenc->add_option("--precision", cg_precision, "q16 (int16 weights) or q8w16 (int8 weights, int16 activations)")
+      ->check(CLI::IsMember({"q16", "q8w16"}))
+      ->capture_default_str();
+  codegenc->add_option("--name", cg_name, "C++ name of the kernel (default: weights file stem + _ + precision)");
+  codegenc->add_option("--max-humans", cg_max_humans, "humans the kernel values; with more in view it takes the nearest")
+      ->check(CLI::Range(1, dsarl::q::kObservationCapacity))
+      ->capture_default_str();
+  codegenc->add_option("--calibration-episodes", cg_cal.episodes, "training episodes the float policy runs to record activation ranges")
+      ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
+  codegenc->add_option("--headroom", cg_cal.headroom, "formats cover this multiple of the largest activation seen")
+      ->check(CLI::Range(1.0, 16.0))
+      ->capture_default_str();
+  codegenc->add_flag("--quiet", cg_quiet, "no progress line");
+
+  // compare
+  CLI::App* comparec = app.add_subcommand(
+      "compare", "action agreement and value error of the fixed-point engines against the float policy, decision by decision");
+  std::string cmp_weights, cmp_json, cmp_phase = "test";
+  std::vector<std::string> cmp_engines = {"q16", "q8w16"};
+  dsarl::codegen::CompareOptions cmp;
+  bool cmp_quiet = false;
+  comparec->add_option("--policy", cmp_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
+  comparec->add_option("--engines", cmp_engines, "fixed-point engines to compare")
+      ->check(CLI::IsMember({"q16", "q8w16"}))
+      ->capture_default_str();
+  comparec->add_option("--phase", cmp_phase, "case set the float policy runs: test, val or train")
+      ->check(CLI::IsMember({"test", "val", "train"}))
+      ->capture_default_str();
+  comparec->add_option("--cases", cmp.count, "number of cases")->check(CLI::Range(1u, 1000000u))->capture_default_str();
+  comparec->add_option("--first", cmp.first, "index of the first case")->capture_default_str();
+  comparec->add_option("--max-humans", cmp.max_humans, "humans the engines value")
+      ->check(CLI::Range(1, dsarl::q::kObservationCapacity))
+      ->capture_default_str();
+  comparec->add_option("--calibration-episodes", cmp.calibration.episodes, "training episodes to calibrate on")
+      ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
+  comparec->add_option("--json", cmp_json, "write the figures to this JSON file");
+  comparec->add_flag("--quiet", cmp_quiet, "no progress line");
 
   // value
   CLI::App* valuec = app.add_subcommand("value", "print V and attention weights of a model for given feature rows (batch x humans x features, JSON)");
@@ -294,8 +401,20 @@ int main(int argc, char** argv) {
       eo.progress = !eval_quiet;
       dsarl::tools::validate_case_range(eo.phase, eo.first, eo.count);
       const dsarl::sim::WorldConfig config = build_world(eval_world, eval, dsarl::tools::default_world(eo.policy));
+      if (eval_engine != "float") {
+        if (eo.policy == "orca") throw std::invalid_argument("--engine: only learned policies have fixed-point engines");
+        if (!eo.lookahead.empty() && eo.lookahead != "constant_velocity") {
+          throw std::invalid_argument("--engine " + eval_engine + ": the fixed-point kernel looks ahead with constant velocity only");
+        }
+        const dsarl::model::Model m = dsarl::model::load_model(eo.policy);
+        auto engine = fixed_engine(m, eval_engine, eval_cal, eval_max_humans, eval_quiet);
+        const std::string name = std::string(dsarl::model::to_string(m.arch.kind));
+        eo.policy_factory = [engine, name]() -> std::unique_ptr<dsarl::sim::RobotPolicy> {
+          return std::make_unique<dsarl::codegen::FixedRobotPolicy>(name, std::make_unique<SharedEngine>(engine));
+        };
+      }
       const dsarl::tools::EvalReport report = dsarl::tools::run_eval(config, eo);
-      std::printf("%s: %s setting, %s reward, %s cases %u..%u (%u), %.2f s wall\n", eo.policy.c_str(),
+      std::printf("%s [%s]: %s setting, %s reward, %s cases %u..%u (%u), %.2f s wall\n", eo.policy.c_str(), eval_engine.c_str(),
                   config.robot_visible ? "visible" : "invisible", dsarl::tools::to_string(config.reward.kind),
                   dsarl::sim::to_string(eo.phase), eo.first, eo.first + eo.count - 1, eo.count, report.wall_seconds);
       std::printf("%s\n%s\n", dsarl::tools::table_header().c_str(),
@@ -379,6 +498,59 @@ int main(int argc, char** argv) {
       return kExitUsage;
 #endif
     }
+    if (codegenc->parsed()) {
+      const std::string bytes = read_file_bytes(cg_weights);
+      const dsarl::model::Model m = dsarl::model::load_model(cg_weights);
+      const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
+      dsarl::codegen::EmitOptions eopt;
+      eopt.source = cg_weights;
+      eopt.fingerprint = dsarl::codegen::fingerprint_of(bytes);
+      eopt.name = dsarl::codegen::identifier_from(
+          cg_name.empty() ? std::filesystem::path(cg_weights).stem().string() + "_" + cg_precision : cg_name);
+      const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
+          m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
+      const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
+      const dsarl::codegen::EmittedFiles files = dsarl::codegen::emit(*qp, eopt, cg_out);
+      const dsarl::codegen::MacCount macs = dsarl::codegen::count_macs(*qp, 5);
+      const dsarl::codegen::Footprint fp = dsarl::codegen::footprint(*qp);
+      std::printf("%s: %s %s, %d actions, %u calibration decisions\n", eopt.name.c_str(), dsarl::model::to_string(qp->kind),
+                  cg_precision.c_str(), qp->policy.actions.count, cal.decisions);
+      std::printf("MACs per decision with 5 humans: %lld naive, %lld executed (%.2fx fewer)\n",
+                  static_cast<long long>(macs.naive), static_cast<long long>(macs.executed),
+                  static_cast<double>(macs.naive) / static_cast<double>(macs.executed));
+      std::printf("flash %lld bytes (weights %lld), static RAM %lld bytes\n", static_cast<long long>(fp.flash_bytes),
+                  static_cast<long long>(fp.weight_bytes), static_cast<long long>(fp.workspace_bytes));
+      std::printf("wrote %s\nwrote %s\nwrote %s\nwrote %s\n", files.header.c_str(), files.source.c_str(),
+                  files.report_md.c_str(), files.report_json.c_str());
+      return 0;
+    }
+    if (comparec->parsed()) {
+      cmp.phase = dsarl::tools::parse_phase(cmp_phase);
+      dsarl::tools::validate_case_range(cmp.phase, cmp.first, cmp.count);
+      const dsarl::model::Model m = dsarl::model::load_model(cmp_weights);
+      std::vector<std::pair<std::string, std::shared_ptr<dsarl::codegen::DecisionEngine>>> engines;
+      for (const std::string& e : cmp_engines) {
+        engines.emplace_back(e, fixed_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
+      }
+      const auto results = dsarl::codegen::compare_engines(
+          m, engines, cmp, [&](std::uint32_t d, std::uint32_t t) { print_progress("compare", d, t, cmp_quiet); });
+      std::printf("%s: %s cases %u..%u, float policy's decisions (constant-velocity lookahead)\n", cmp_weights.c_str(),
+                  dsarl::sim::to_string(cmp.phase), cmp.first, cmp.first + cmp.count - 1);
+      std::printf("| Engine | Decisions | Same action | Max abs value error | Mean abs value error | Not ok |\n|---|---|---|---|---|---|\n");
+      nlohmann::json j = nlohmann::json::array();
+      for (const auto& r : results) {
+        std::printf("| %s | %lld | %.4f | %.5f | %.6f | %lld |\n", r.engine.c_str(), r.decisions, r.agreement(),
+                    r.max_value_error, r.mean_value_error, r.status_mismatch);
+        j.push_back({{"engine", r.engine}, {"decisions", r.decisions}, {"same_action", r.same_action},
+                     {"agreement", r.agreement()}, {"max_value_error", r.max_value_error},
+                     {"mean_value_error", r.mean_value_error}, {"status_mismatch", r.status_mismatch}});
+      }
+      if (!cmp_json.empty()) {
+        write_json_file(cmp_json, j);
+        std::printf("wrote %s\n", cmp_json.c_str());
+      }
+      return 0;
+    }
     if (importc->parsed()) {
 #ifdef DSARL_HAVE_TORCH
       const dsarl::model::Model m = dsarl::model::import_crowdnav_sarl(import_pth, import_policy == "om-sarl");
@@ -391,6 +563,9 @@ int main(int argc, char** argv) {
       return kExitUsage;
 #endif
     }
+  } catch (const dsarl::codegen::CodegenError& e) {  // a model the codegen cannot convert, naming the layer
+    std::fprintf(stderr, "dsarl: error: %s\n", e.what());
+    return kExitUsage;
   } catch (const dsarl::model::ModelError& e) {  // a bad weights file: one line naming the field
     std::fprintf(stderr, "dsarl: error: %s\n", e.what());
     return kExitUsage;

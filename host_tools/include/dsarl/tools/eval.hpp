@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,9 @@ struct EvalOptions {
   std::uint32_t count = 500;
   double gamma = 0.9;
   bool progress = true;
+  // When set, builds the policy instead of make_policy(policy, lookahead)
+  // (e.g. a fixed-point engine from codegen/, which host_tools cannot depend on).
+  std::function<std::unique_ptr<sim::RobotPolicy>()> policy_factory;
 };
 
 // Throws std::invalid_argument naming the option when first/count leave the phase's cases.

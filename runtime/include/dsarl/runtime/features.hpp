@@ -93,25 +93,45 @@ inline bool valid(const LocalMapSpec& s) {
   return s.cell_num >= 1 && s.cell_num <= kMaxCellNum && (s.channels == 1 || s.channels == 3) && s.cell_size > 0.0;
 }
 
-// Local map of human `i` from the other humans, in i's heading frame.
-// out gets spec.size() values, interleaved per cell [occ, vx, vy, ...].
-// Cells average the rotated velocities of the humans inside; empty cells 0.
-// An invalid spec (see valid()) leaves `out` untouched: it has no defined size.
+// LocalMapSpec with the cell size already in the number type, so the board
+// (fixed point) never converts a double at run time: build it once with
+// local_map_grid<T>() on the host or at compile time.
 template <class T>
-void local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapSpec& spec, T* out) {
+struct LocalMapGrid {
+  int cell_num;
+  int channels;
+  T cell_size;
+  constexpr int size() const { return cell_num * cell_num * channels; }
+};
+
+template <class T>
+constexpr LocalMapGrid<T> local_map_grid(const LocalMapSpec& s) {
+  return {s.cell_num, s.channels, T(s.cell_size)};
+}
+
+template <class T>
+constexpr bool valid(const LocalMapGrid<T>& g) {
+  return g.cell_num >= 1 && g.cell_num <= kMaxCellNum && (g.channels == 1 || g.channels == 3) &&
+         g.cell_size > T(0);
+}
+
+namespace features_detail {
+
+// local_map() after validation; `grid` must be valid.
+template <class T>
+void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapGrid<T>& grid, T* out) {
   using std::atan2;
   using std::cos;
   using std::floor;
   using std::sin;
   using std::sqrt;
-  if (!valid(spec)) return;
-  const int cells = spec.cell_num * spec.cell_num;
+  const int cells = grid.cell_num * grid.cell_num;
   int members[kMaxCellNum * kMaxCellNum] = {};
-  for (int k = 0; k < spec.size(); ++k) out[k] = T(0);
+  for (int k = 0; k < grid.size(); ++k) out[k] = T(0);
   const HumanFeatureState<T>& me = humans[i];
   const T heading = atan2(me.vy, me.vx);
-  const T half = T(spec.cell_num) / T(2);
-  const T cell = T(spec.cell_size);
+  const T half = T(grid.cell_num) / T(2);
+  const T cell = grid.cell_size;
   for (int j = 0; j < count; ++j) {
     if (j == i) continue;
     const HumanFeatureState<T>& o = humans[j];
@@ -121,10 +141,10 @@ void local_map(const HumanFeatureState<T>* humans, int count, int i, const Local
     const T dist = sqrt(dx * dx + dy * dy);
     const T fx = floor(dist * cos(rotation) / cell + half);
     const T fy = floor(dist * sin(rotation) / cell + half);
-    if (!(fx >= T(0) && fx < T(spec.cell_num) && fy >= T(0) && fy < T(spec.cell_num))) continue;
-    const int index = spec.cell_num * static_cast<int>(fy) + static_cast<int>(fx);
+    if (!(fx >= T(0) && fx < T(grid.cell_num) && fy >= T(0) && fy < T(grid.cell_num))) continue;
+    const int index = grid.cell_num * static_cast<int>(fy) + static_cast<int>(fx);
     ++members[index];
-    if (spec.channels == 3) {
+    if (grid.channels == 3) {
       const T speed = sqrt(o.vx * o.vx + o.vy * o.vy);
       const T angle = atan2(o.vy, o.vx) - heading;
       out[3 * index + 1] += speed * cos(angle);
@@ -133,14 +153,33 @@ void local_map(const HumanFeatureState<T>* humans, int count, int i, const Local
   }
   for (int c = 0; c < cells; ++c) {
     if (members[c] == 0) continue;
-    if (spec.channels == 3) {
+    if (grid.channels == 3) {
       out[3 * c] = T(1);
       out[3 * c + 1] /= T(members[c]);
       out[3 * c + 2] /= T(members[c]);
     } else {
-      out[c * spec.channels] = T(1);
+      out[c * grid.channels] = T(1);
     }
   }
+}
+
+}  // namespace features_detail
+
+// Local map of human `i` from the other humans, in i's heading frame.
+// out gets grid.size() values, interleaved per cell [occ, vx, vy, ...].
+// Cells average the rotated velocities of the humans inside; empty cells 0.
+// An invalid grid (see valid()) leaves `out` untouched: it has no defined size.
+template <class T>
+void local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapGrid<T>& grid, T* out) {
+  if (!valid(grid)) return;
+  features_detail::fill_local_map(humans, count, i, grid, out);
+}
+
+// The same from a LocalMapSpec (host: converts spec.cell_size to T here).
+template <class T>
+void local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapSpec& spec, T* out) {
+  if (!valid(spec)) return;
+  features_detail::fill_local_map(humans, count, i, local_map_grid<T>(spec), out);
 }
 
 }  // namespace dsarl

@@ -1,7 +1,8 @@
 // The one definition of how a step ends and what it earns: CrowdNav's step()
 // rules (crowd_sim.py) and the two reward functions. The world uses it with
-// double; the lookahead (float and, later, fixed point) estimates the reward of
-// each candidate action with the same code, so they cannot drift apart.
+// double; the lookahead (float, and Q16 fixed point with RewardConstants
+// built ahead of time) estimates the reward of each candidate action with the
+// same code, so they cannot drift apart.
 //
 // Portable C++17: no heap, no exceptions, no iostream.
 #pragma once
@@ -35,6 +36,24 @@ struct RewardParams {
   double discomfort_dist = 0.2;
   double discomfort_penalty_factor = 0.5;  // used by kCrowdNav only
 };
+
+// RewardParams in the number type. Built once by reward_constants<T>() on the
+// host or at compile time, so that the step rules never convert a double at
+// run time (for fixed point that would be soft-float on the board).
+template <class T>
+struct RewardConstants {
+  RewardKind kind;
+  T success_reward;
+  T collision_penalty;
+  T discomfort_dist;
+  T discomfort_penalty_factor;
+};
+
+template <class T>
+constexpr RewardConstants<T> reward_constants(const RewardParams& p) {
+  return {p.kind, T(p.success_reward), T(p.collision_penalty), T(p.discomfort_dist),
+          T(p.discomfort_penalty_factor)};
+}
 
 // Distance from point (x3, y3) to segment (x1, y1)-(x2, y2): CrowdNav's
 // utils.point_to_segment_dist, same operation order.
@@ -88,11 +107,17 @@ struct StepVerdict {
 
 // Discomfort reward for separation dmin < discomfort_dist.
 template <class T>
-T discomfort_reward(const RewardParams& p, T dmin, T dt) {
-  if (p.kind == RewardKind::kPaper) {
-    return T(-0.01) + dmin / T(20);
+T discomfort_reward(const RewardConstants<T>& c, T dmin, T dt) {
+  if (c.kind == RewardKind::kPaper) {
+    constexpr T kOffset = T(-0.01);  // constexpr: folded, even for fixed point
+    return kOffset + dmin / T(20);
   }
-  return (dmin - T(p.discomfort_dist)) * T(p.discomfort_penalty_factor) * dt;
+  return (dmin - c.discomfort_dist) * c.discomfort_penalty_factor * dt;
+}
+
+template <class T>
+T discomfort_reward(const RewardParams& p, T dmin, T dt) {
+  return discomfort_reward(reward_constants<T>(p), dmin, dt);
 }
 
 // Outcome priority, exactly CrowdNav's: timeout, collision, goal, danger.
@@ -109,15 +134,20 @@ StepOutcome classify_step(bool timed_out, bool collision, bool reaching_goal, T 
 }
 
 template <class T>
-T reward_for(const RewardParams& p, StepOutcome o, T dmin, T dt) {
+T reward_for(const RewardConstants<T>& c, StepOutcome o, T dmin, T dt) {
   switch (o) {
-    case StepOutcome::kCollision: return T(p.collision_penalty);
-    case StepOutcome::kReachGoal: return T(p.success_reward);
-    case StepOutcome::kDanger: return discomfort_reward(p, dmin, dt);
+    case StepOutcome::kCollision: return c.collision_penalty;
+    case StepOutcome::kReachGoal: return c.success_reward;
+    case StepOutcome::kDanger: return discomfort_reward(c, dmin, dt);
     case StepOutcome::kTimeout:
     case StepOutcome::kNothing: break;
   }
   return T(0);
+}
+
+template <class T>
+T reward_for(const RewardParams& p, StepOutcome o, T dmin, T dt) {
+  return reward_for(reward_constants<T>(p), o, dmin, dt);
 }
 
 // Human kinematic snapshot as the step rules need it.
@@ -131,7 +161,7 @@ struct HumanKinematics {
 //  - timed_out: global_time >= time_limit - 1, decided by the caller
 //  - `no_humans_dmin` is what dmin reports when there is no human (CrowdNav: inf)
 template <class T>
-StepVerdict<T> evaluate_step(const RewardParams& p, T robot_px, T robot_py, T robot_radius, T goal_x,
+StepVerdict<T> evaluate_step(const RewardConstants<T>& c, T robot_px, T robot_py, T robot_radius, T goal_x,
                              T goal_y, T cmd_vx, T cmd_vy, const HumanKinematics<T>* humans,
                              int human_count, T dt, bool timed_out, T no_humans_dmin) {
   using std::sqrt;
@@ -152,10 +182,19 @@ StepVerdict<T> evaluate_step(const RewardParams& p, T robot_px, T robot_py, T ro
   const T ex = robot_px + cmd_vx * dt - goal_x;
   const T ey = robot_py + cmd_vy * dt - goal_y;
   const bool reaching_goal = sqrt(ex * ex + ey * ey) < robot_radius;
-  v.outcome = classify_step(timed_out, collision, reaching_goal, dmin, T(p.discomfort_dist));
-  v.reward = reward_for(p, v.outcome, dmin, dt);
+  v.outcome = classify_step(timed_out, collision, reaching_goal, dmin, c.discomfort_dist);
+  v.reward = reward_for(c, v.outcome, dmin, dt);
   v.dmin = dmin;
   return v;
+}
+
+// The same from RewardParams (host: converts the parameters to T here).
+template <class T>
+StepVerdict<T> evaluate_step(const RewardParams& p, T robot_px, T robot_py, T robot_radius, T goal_x,
+                             T goal_y, T cmd_vx, T cmd_vy, const HumanKinematics<T>* humans,
+                             int human_count, T dt, bool timed_out, T no_humans_dmin) {
+  return evaluate_step(reward_constants<T>(p), robot_px, robot_py, robot_radius, goal_x, goal_y, cmd_vx, cmd_vy,
+                       humans, human_count, dt, timed_out, no_humans_dmin);
 }
 
 }  // namespace dsarl

@@ -1,0 +1,47 @@
+// `dsarl compare`: how closely fixed-point engines follow the float policy,
+// decision by decision, on the float policy's own episodes.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsarl/codegen/fixed_engine.hpp"
+#include "dsarl/codegen/quantize.hpp"
+#include "dsarl/model/model.hpp"
+#include "dsarl/sim/world.hpp"
+
+namespace dsarl::codegen {
+
+// Calibrates and quantizes `m` (what `dsarl codegen` does, in memory).
+std::shared_ptr<const QuantizedPolicy> quantize_in_memory(const model::Model& m, Precision precision,
+                                                         const CalibrationOptions& calibration, int max_humans);
+
+struct EngineAgreement {
+  std::string engine;
+  long long decisions = 0;        // greedy float decisions with humans, compared
+  long long same_action = 0;
+  double max_value_error = 0.0;   // max over decisions and actions of |value_fixed - value_float|
+  double mean_value_error = 0.0;  // mean over decisions and actions
+  long long status_mismatch = 0;  // fixed engine did not return kOk where float valued actions
+  double agreement() const { return decisions > 0 ? static_cast<double>(same_action) / static_cast<double>(decisions) : 0.0; }
+};
+
+struct CompareOptions {
+  sim::Phase phase = sim::Phase::kTest;
+  std::uint32_t first = 0;
+  std::uint32_t count = 500;
+  int max_humans = 10;
+  CalibrationOptions calibration;
+};
+
+// Runs the float policy on the cases; at every decision each engine decides
+// from the same observation. `progress(done, total)` after each case.
+std::vector<EngineAgreement> compare_engines(const model::Model& m,
+                                             const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+                                             const CompareOptions& options,
+                                             const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
+
+}  // namespace dsarl::codegen

@@ -1,0 +1,56 @@
+// Writing the generated kernel: readable C++ with the tables as const arrays
+// (flash), one static workspace and one entry point, plus the quantization
+// and footprint report.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dsarl/codegen/quantize.hpp"
+
+namespace dsarl::codegen {
+
+struct Footprint {
+  std::int64_t flash_bytes = 0;     // const tables (weights, biases, multipliers, formats, actions)
+  std::int64_t weight_bytes = 0;    // of which weights
+  std::int64_t workspace_bytes = 0; // the static arena on a 32-bit target (4-byte pointers)
+  int max_humans = 0, width = 0, map_size = 0, block = 0;
+};
+
+struct MacCount {
+  int humans = 0;
+  std::int64_t naive = 0;     // every action, every human, the whole network, concatenations built in full
+  std::int64_t executed = 0;  // what the hoisted engine multiplies
+};
+
+Footprint footprint(const QuantizedPolicy& qp);
+MacCount count_macs(const QuantizedPolicy& qp, int humans);
+
+struct EmitOptions {
+  std::string name;         // C++ identifier: namespace dsarl_generated::<name>, files <name>.{hpp,cpp}
+  std::string source;       // the weights file, for the header comment
+  std::string fingerprint;  // of the weights file's content
+};
+
+struct EmittedFiles {
+  std::string header, source, report_md, report_json;  // paths written
+};
+
+// Writes all files to `dir` (created if missing) through temporary names and
+// renames them at the end, so a failure leaves no partial output.
+EmittedFiles emit(const QuantizedPolicy& qp, const EmitOptions& options, const std::string& dir);
+
+// The texts themselves (for tests and for emit()).
+std::string generated_header(const QuantizedPolicy& qp, const EmitOptions& options);
+std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& options);
+std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& options);
+std::string report_json(const QuantizedPolicy& qp, const EmitOptions& options);
+
+// FNV-1a 64 of a byte string, as 16 hex digits.
+std::string fingerprint_of(const std::string& bytes);
+
+// A valid C++ identifier from a file stem ("dsarl_invisible" stays).
+std::string identifier_from(const std::string& stem);
+
+}  // namespace dsarl::codegen

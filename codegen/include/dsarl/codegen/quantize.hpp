@@ -1,0 +1,102 @@
+// Weights -> fixed-point policy tables: calibration by running the float
+// policy through simulated episodes, per-layer activation formats and
+// per-channel weight formats, and the q::Policy view the engines read.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsarl/codegen/float_graph.hpp"
+#include "dsarl/model/model.hpp"
+#include "dsarl/runtime/qpolicy.hpp"
+#include "dsarl/sim/world.hpp"
+
+namespace dsarl::codegen {
+
+enum class Precision : std::uint8_t {
+  kQ16,    // int16 weights, int16 activations, int64 accumulators
+  kQ8W16,  // int8 weights (per channel), int16 activations, int32 accumulators where proven safe
+};
+const char* to_string(Precision p);
+Precision parse_precision(const std::string& name);  // "q16" | "q8w16"; throws CodegenError
+
+struct CalibrationOptions {
+  sim::Phase phase = sim::Phase::kTrain;  // the scenarios the model was trained on
+  std::uint32_t first_case = 0;
+  std::uint32_t episodes = 20;
+  double headroom = 1.25;  // activation format covers headroom x the largest value seen
+};
+
+struct Calibration {
+  CalibrationOptions options;
+  Ranges ranges;
+  std::uint32_t decisions = 0;
+};
+
+// Runs the float policy (constant-velocity lookahead, greedy) through
+// `options.episodes` episodes of the model's own world and records every
+// tensor's range. `progress(done, total)` after each episode.
+Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
+                      const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
+
+struct LayerReport {
+  std::string name;  // CrowdNav's name, e.g. "mlp1.0"
+  int in = 0, out = 0;
+  std::string weight_type;     // int16 | int8
+  double weight_scale_min = 0, weight_scale_max = 0;  // per-channel scales (real per integer step)
+  double out_scale = 0;        // real per int16 step of the output (Q16.16 output: 2^-16)
+  std::string out_format;      // "int16" | "Q16.16"
+  bool relu = false;
+  bool int32_accumulate = false;
+  double accumulator_bound_log2 = 0;  // log2 of max_c (sum |w| * 32767 + |bias|)
+  long long saturated_weights = 0;    // weights clipped to the integer range (0 expected)
+};
+
+// Owns every table; `policy` points into them (so it is neither copied nor moved).
+class QuantizedPolicy {
+ public:
+  QuantizedPolicy() = default;
+  QuantizedPolicy(const QuantizedPolicy&) = delete;
+  QuantizedPolicy& operator=(const QuantizedPolicy&) = delete;
+
+  struct Layer {
+    std::string name;
+    std::vector<std::int16_t> w16;
+    std::vector<std::int8_t> w8;
+    std::vector<std::int64_t> bias;
+    std::vector<q::Multiplier> requant;
+    q::DenseLayer view{};
+  };
+  struct MlpTables {
+    std::string name;
+    std::vector<Layer> layers;
+    std::vector<q::DenseLayer> views;
+  };
+
+  q::Policy policy{};
+  Precision precision = Precision::kQ16;
+  model::PolicyKind kind = model::PolicyKind::kDsarl;
+  Calibration calibration;
+  std::vector<LayerReport> report;
+  std::vector<std::int8_t> input_frac_bits;
+  std::vector<MlpTables> mlps;  // mlp1, mlp2, attention, [attention2], mlp3
+  std::vector<Q16> speed_fraction, heading_cos, heading_sin;
+  std::vector<double> input_scale;  // per input feature (2^-frac)
+  double crowd_scale = 0, alpha_scale = 0, beta_scale = 0;
+
+  const MlpTables* find(const std::string& name) const;
+};
+
+// Throws CodegenError naming the layer for unsupported architectures, shapes
+// the engines cannot hold, and out-of-range scales.
+std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& calibration,
+                                          int max_humans);
+
+// The 15-bit multiplier of a positive real (q::Multiplier); throws
+// CodegenError naming `what` if it cannot be represented (>= 2^14).
+q::Multiplier make_multiplier(double real, const std::string& what);
+
+}  // namespace dsarl::codegen

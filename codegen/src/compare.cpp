@@ -1,0 +1,86 @@
+#include "dsarl/codegen/compare.hpp"
+
+#include <cmath>
+
+#include "dsarl/model/value_policy.hpp"
+#include "dsarl/sim/episode.hpp"
+
+namespace dsarl::codegen {
+
+std::shared_ptr<const QuantizedPolicy> quantize_in_memory(const model::Model& m, Precision precision,
+                                                         const CalibrationOptions& calibration, int max_humans) {
+  const Calibration c = calibrate(m, calibration);
+  return quantize(m, precision, c, max_humans);
+}
+
+namespace {
+
+class ComparingPolicy final : public sim::RobotPolicy {
+ public:
+  ComparingPolicy(const model::Model& m, const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+                  std::vector<EngineAgreement>& out)
+      : float_(m, std::make_shared<model::FloatValueFunction>(m)), engines_(engines), out_(out), sums_(engines.size(), 0.0),
+        counts_(engines.size(), 0) {
+    float_.set_lookahead(model::LookaheadMode::kConstantVelocity);
+  }
+  std::string name() const override { return float_.name(); }
+  sim::Vec2d act(sim::CrowdWorld& world) override {
+    const sim::Vec2d v = float_.act(world);
+    const std::vector<float>& fv = float_.action_values();
+    if (fv.empty()) return v;  // at goal or nobody around: no valued decision
+    if (!to_observation(world.robot(), world.observation(), obs_, nullptr)) return v;
+    for (std::size_t e = 0; e < engines_.size(); ++e) {
+      engines_[e].second->decide(obs_, decision_);
+      EngineAgreement& a = out_[e];
+      ++a.decisions;
+      if (decision_.status != q::DecisionStatus::kOk || decision_.value_count != static_cast<int>(fv.size())) {
+        ++a.status_mismatch;
+        continue;
+      }
+      if (decision_.action == float_.last_action()) ++a.same_action;
+      for (std::size_t k = 0; k < fv.size(); ++k) {
+        const double err = std::fabs(decision_.values[k].to_double() - static_cast<double>(fv[k]));
+        a.max_value_error = std::max(a.max_value_error, err);
+        sums_[e] += err;
+        ++counts_[e];
+      }
+    }
+    return v;
+  }
+  void finish() {
+    for (std::size_t e = 0; e < out_.size(); ++e) {
+      out_[e].mean_value_error = counts_[e] > 0 ? sums_[e] / static_cast<double>(counts_[e]) : 0.0;
+    }
+  }
+
+ private:
+  model::ValuePolicy float_;
+  const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines_;
+  std::vector<EngineAgreement>& out_;
+  std::vector<double> sums_;
+  std::vector<long long> counts_;
+  q::Observation obs_{};
+  q::Decision decision_{};
+};
+
+}  // namespace
+
+std::vector<EngineAgreement> compare_engines(const model::Model& m,
+                                             const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+                                             const CompareOptions& options,
+                                             const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+  std::vector<EngineAgreement> out(engines.size());
+  for (std::size_t e = 0; e < engines.size(); ++e) out[e].engine = engines[e].first;
+  ComparingPolicy policy(m, engines, out);
+  sim::CrowdWorld world(m.env);
+  sim::EpisodeOptions eo;
+  eo.gamma = m.gamma;
+  sim::run_cases(world, policy, options.phase, options.first, options.count, eo,
+                 [&](const sim::EpisodeRecord&, std::uint32_t done, std::uint32_t total) {
+                   if (progress) progress(done, total);
+                 });
+  policy.finish();
+  return out;
+}
+
+}  // namespace dsarl::codegen

@@ -1,0 +1,345 @@
+#include "dsarl/codegen/emit.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "dsarl/runtime/features.hpp"
+
+namespace dsarl::codegen {
+
+namespace {
+
+constexpr int kBlock = 4;  // candidate actions per pass of the hoisted engine
+
+int max_width(const QuantizedPolicy& qp) {
+  int w = 1;
+  for (const auto& m : qp.mlps) {
+    for (const auto& L : m.layers) w = std::max(w, L.view.out);
+  }
+  return w;
+}
+
+int map_size(const QuantizedPolicy& qp) { return qp.policy.net.input_dim - kJointDim; }
+
+std::int64_t mlp_macs(const QuantizedPolicy::MlpTables* t, int first = 0) {
+  std::int64_t s = 0;
+  if (t == nullptr) return 0;
+  for (std::size_t l = static_cast<std::size_t>(first); l < t->layers.size(); ++l) {
+    s += static_cast<std::int64_t>(t->layers[l].view.in) * t->layers[l].view.out;
+  }
+  return s;
+}
+
+std::string cpp_name(const std::string& layer) {  // "mlp1.0" -> "kMlp1_0"
+  std::string s = "k";
+  bool up = true;
+  for (char c : layer) {
+    if (c == '.') {
+      s += '_';
+      continue;
+    }
+    s += up ? static_cast<char>(std::toupper(static_cast<unsigned char>(c))) : c;
+    up = false;
+  }
+  return s;
+}
+
+std::string q16(Q16 v) { return "Q16::from_raw(" + std::to_string(v.raw) + ")"; }
+
+template <class T>
+void emit_array(std::ostringstream& o, const std::string& type, const std::string& name, const std::vector<T>& v,
+                int per_line) {
+  o << "const " << type << " " << name << "[" << v.size() << "] = {";
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (i % static_cast<std::size_t>(per_line) == 0) o << "\n    ";
+    o << static_cast<long long>(v[i]) << (i + 1 < v.size() ? "," : "");
+    if (i + 1 < v.size() && (i + 1) % static_cast<std::size_t>(per_line) != 0) o << ' ';
+  }
+  o << "};\n";
+}
+
+const char* reward_kind(RewardKind k) { return k == RewardKind::kPaper ? "kPaper" : "kCrowdNav"; }
+
+std::string multiplier(q::Multiplier m) { return "{" + std::to_string(m.mult) + ", " + std::to_string(m.shift) + "}"; }
+
+}  // namespace
+
+std::string fingerprint_of(const std::string& bytes) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+std::string identifier_from(const std::string& stem) {
+  std::string s;
+  for (char c : stem) s += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  if (s.empty() || std::isdigit(static_cast<unsigned char>(s[0]))) s = "m_" + s;
+  return s;
+}
+
+Footprint footprint(const QuantizedPolicy& qp) {
+  Footprint f;
+  f.max_humans = qp.policy.max_humans;
+  f.width = max_width(qp);
+  f.map_size = std::max(1, map_size(qp));
+  f.block = kBlock;
+  for (const auto& m : qp.mlps) {
+    for (const auto& L : m.layers) {
+      const std::int64_t w = static_cast<std::int64_t>(L.w16.size()) * 2 + static_cast<std::int64_t>(L.w8.size());
+      f.weight_bytes += w;
+      f.flash_bytes += w + static_cast<std::int64_t>(L.bias.size()) * 8 + static_cast<std::int64_t>(L.requant.size()) * 8 + 28;
+    }
+  }
+  f.flash_bytes += static_cast<std::int64_t>(qp.input_frac_bits.size()) +
+                   4 * static_cast<std::int64_t>(qp.speed_fraction.size() + qp.heading_cos.size() + qp.heading_sin.size()) +
+                   160;  // the Policy struct itself
+  // HoistedWorkspace on a 32-bit target, field by field (qnet_hoisted.hpp).
+  const std::int64_t H = f.max_humans, W = f.width, M = f.map_size, B = kBlock, R = H * B;
+  const std::int64_t ctx = 4 + 36 + H * 20 + H * 20 + H * M * 2 + 4;
+  f.workspace_bytes = ctx + H * W * 8 + B * W * 8 + R * 4 + R * 14 * 2 + 4 * R * W * 2 + W * 2 + 2 * R * 2 +
+                      B * (W + kSelfDim) * 2 + B * W * 2 + H * 4 + 2 * W * 8 + 2 * q::kMaxDecisionActions * 4;
+  return f;
+}
+
+MacCount count_macs(const QuantizedPolicy& qp, int n) {
+  MacCount c;
+  c.humans = n;
+  const std::int64_t A = qp.policy.actions.count;
+  const auto* mlp1 = qp.find("mlp1");
+  const auto* mlp2 = qp.find("mlp2");
+  const auto* att = qp.find("attention");
+  const auto* att2 = qp.find("attention2");
+  const auto* mlp3 = qp.find("mlp3");
+  const std::int64_t ed = mlp1->layers.back().view.out;
+  const std::int64_t pd = mlp2->layers.back().view.out;
+  const bool dsarl = att2 != nullptr;
+  const std::int64_t per_human = mlp_macs(mlp1) + mlp_macs(mlp2) + mlp_macs(att) + mlp_macs(att2) + pd + (dsarl ? ed : 0);
+  c.naive = A * (n * per_human + mlp_macs(mlp3));
+  const std::int64_t w1 = mlp1->layers[0].view.out;
+  const std::int64_t maps = map_size(qp);
+  const std::int64_t att_mean = qp.policy.net.with_global_state ? ed * att->layers[0].view.out : 0;
+  const std::int64_t att2_mean = dsarl ? pd * att2->layers[0].view.out : 0;
+  const std::int64_t per_human_hoisted = per_human - maps * w1 - att_mean - att2_mean;
+  c.executed = n * maps * w1 + A * (n * per_human_hoisted + att_mean + att2_mean + mlp_macs(mlp3));
+  return c;
+}
+
+std::string generated_header(const QuantizedPolicy& qp, const EmitOptions& opt) {
+  std::ostringstream o;
+  o << "// Generated by `dsarl codegen` from " << opt.source << " (fingerprint " << opt.fingerprint << ").\n"
+    << "// Do not edit: regenerate. Precision " << to_string(qp.precision) << "; see " << opt.name << "_report.md.\n"
+    << "#pragma once\n\n#include \"dsarl/runtime/qpolicy.hpp\"\n\n"
+    << "namespace dsarl_generated::" << opt.name << " {\n\n"
+    << "inline constexpr const char* kModelFingerprint = \"" << opt.fingerprint << "\";\n"
+    << "inline constexpr const char* kPrecision = \"" << to_string(qp.precision) << "\";\n"
+    << "inline constexpr int kMaxHumans = " << qp.policy.max_humans << ";  // more seen: the nearest kMaxHumans\n"
+    << "inline constexpr int kActionCount = " << qp.policy.actions.count << ";\n"
+    << "inline constexpr int kInputDim = " << qp.policy.net.input_dim << ";\n\n"
+    << "// The tables (for tests and tools; the board only needs decide()).\n"
+    << "const dsarl::q::Policy& policy();\n\n"
+    << "// One control period: the lookahead over every action, the best one\n"
+    << "// (first maximum) and every action's value. No heap, no exceptions; not\n"
+    << "// reentrant (one static workspace).\n"
+    << "void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision);\n\n"
+    << "}  // namespace dsarl_generated::" << opt.name << "\n";
+  return o.str();
+}
+
+std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) {
+  const q::Policy& p = qp.policy;
+  const Footprint f = footprint(qp);
+  std::ostringstream o;
+  o << "// Generated by `dsarl codegen` from " << opt.source << " (fingerprint " << opt.fingerprint << ").\n"
+    << "// Do not edit: regenerate. Formats and calibration: " << opt.name << "_report.md.\n"
+    << "//\n// Every integer below follows runtime/include/dsarl/runtime/qmath.hpp: weights\n"
+    << "// w_q = round(w * input_scale / weight_scale[c]), biases in accumulator units,\n"
+    << "// requantization multipliers {mult, shift} = mult * 2^-shift.\n"
+    << "#include \"" << opt.name << ".hpp\"\n\n#include \"dsarl/runtime/qnet_hoisted.hpp\"\n\n"
+    << "namespace dsarl_generated::" << opt.name << " {\nnamespace {\n\n"
+    << "using dsarl::Q16;\nusing dsarl::q::DenseLayer;\nusing dsarl::q::Multiplier;\n\n";
+  o << "// Input formats: int16 with this many fractional bits, per feature (6 self, 7 human, local map).\n";
+  emit_array(o, "std::int8_t", "kInputFracBits", qp.input_frac_bits, 16);
+  o << "\n";
+  for (const auto& m : qp.mlps) {
+    for (std::size_t l = 0; l < m.layers.size(); ++l) {
+      const auto& L = m.layers[l];
+      const std::string n = cpp_name(L.name);
+      o << "// " << L.name << ": " << L.view.in << " -> " << L.view.out << (L.view.relu ? ", ReLU" : "")
+        << (L.view.output_q16 ? ", output Q16.16" : ", output int16")
+        << (L.view.int32_accumulate ? ", int32 accumulation" : "") << "\n";
+      if (!L.w16.empty()) emit_array(o, "std::int16_t", n + "_weight", L.w16, 16);
+      if (!L.w8.empty()) emit_array(o, "std::int8_t", n + "_weight", L.w8, 24);
+      emit_array(o, "std::int64_t", n + "_bias", L.bias, 8);
+      o << "const Multiplier " << n << "_requant[" << L.requant.size() << "] = {";
+      for (std::size_t c = 0; c < L.requant.size(); ++c) {
+        if (c % 8 == 0) o << "\n    ";
+        o << multiplier(L.requant[c]) << (c + 1 < L.requant.size() ? ", " : "");
+      }
+      o << "};\n\n";
+    }
+    o << "const DenseLayer " << cpp_name(m.name) << "[" << m.layers.size() << "] = {\n";
+    for (const auto& L : m.layers) {
+      const std::string n = cpp_name(L.name);
+      o << "    {" << L.view.in << ", " << L.view.out << ", " << (L.w16.empty() ? "nullptr" : n + "_weight") << ", "
+        << (L.w8.empty() ? "nullptr" : n + "_weight") << ", " << n << "_bias, " << n << "_requant, "
+        << int{L.view.relu} << ", " << int{L.view.output_q16} << ", " << int{L.view.int32_accumulate} << "},\n";
+    }
+    o << "};\n\n";
+  }
+  auto q16_array = [&](const std::string& name, const std::vector<Q16>& v) {
+    o << "const Q16 " << name << "[" << v.size() << "] = {";
+    for (std::size_t i = 0; i < v.size(); ++i) o << (i % 4 == 0 ? "\n    " : " ") << q16(v[i]) << ",";
+    o << "};\n";
+  };
+  o << "// Action table (action_space.hpp): speed fractions of v_pref, heading cos/sin.\n";
+  q16_array("kSpeedFraction", qp.speed_fraction);
+  q16_array("kHeadingCos", qp.heading_cos);
+  q16_array("kHeadingSin", qp.heading_sin);
+  auto mlp_ref = [&](const std::string& name) -> std::string {
+    const auto* t = qp.find(name);
+    if (t == nullptr) return "{nullptr, 0}";
+    return "{" + cpp_name(name) + ", " + std::to_string(t->layers.size()) + "}";
+  };
+  const q::Network& net = p.net;
+  o << "\nconst dsarl::q::Policy kPolicy = {\n"
+    << "    {dsarl::q::NetKind::" << (net.kind == q::NetKind::kDsarl ? "kDsarl" : "kSarl") << ", "
+    << int{net.with_local_map} << ", " << int{net.with_global_state} << ", " << net.map_cell_num << ", "
+    << net.map_channels << ", " << q16(net.map_cell_size) << ", " << net.input_dim << ", kInputFracBits,\n     "
+    << mlp_ref("mlp1") << ", " << mlp_ref("mlp2") << ", " << mlp_ref("attention") << ", " << mlp_ref("attention2")
+    << ", " << mlp_ref("mlp3") << ",\n     " << multiplier(net.alpha_to_q16) << ", " << multiplier(net.beta_to_q16)
+    << ", " << multiplier(net.crowd_from_p) << ", " << multiplier(net.crowd_from_e) << "},\n"
+    << "    {" << p.actions.count << ", " << int{p.actions.include_stop} << ", " << p.actions.speed_samples << ", "
+    << p.actions.rotation_samples << ", kSpeedFraction, kHeadingCos, kHeadingSin},\n"
+    << "    " << q16(p.time_step) << ",  // time step\n"
+    << "    " << q16(p.log_gamma) << ",  // ln(gamma)\n"
+    << "    {dsarl::RewardKind::" << reward_kind(p.reward.kind) << ", " << q16(p.reward.success_reward) << ", "
+    << q16(p.reward.collision_penalty) << ", " << q16(p.reward.discomfort_dist) << ", "
+    << q16(p.reward.discomfort_penalty_factor) << "},\n"
+    << "    " << p.max_humans << ",  // max humans\n};\n\n"
+    << "// The one static arena: " << f.workspace_bytes << " bytes on a 32-bit target.\n"
+    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", " << f.block
+    << "> g_workspace;\n\n}  // namespace\n\n"
+    << "const dsarl::q::Policy& policy() { return kPolicy; }\n\n"
+    << "void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {\n"
+    << "  dsarl::q::decide_hoisted(kPolicy, observation, decision, g_workspace);\n}\n\n"
+    << "}  // namespace dsarl_generated::" << opt.name << "\n";
+  return o.str();
+}
+
+std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
+  const Footprint f = footprint(qp);
+  const Calibration& c = qp.calibration;
+  std::ostringstream o;
+  o << "# Generated kernel `" << opt.name << "` (" << to_string(qp.precision) << ")\n\n"
+    << "- Source: `" << opt.source << "` (fingerprint " << opt.fingerprint << "), "
+    << model::to_string(qp.kind) << ", " << qp.policy.actions.count << " actions, input " << qp.policy.net.input_dim
+    << ", up to " << qp.policy.max_humans << " humans (nearest first beyond).\n"
+    << "- Calibration: float policy (constant-velocity lookahead, greedy) on " << sim::to_string(c.options.phase)
+    << " cases " << c.options.first_case << ".." << (c.options.first_case + c.options.episodes - 1)
+    << " (world seed = CrowdNav's phase offset + case), " << c.decisions << " decisions, " << c.ranges.actions
+    << " candidate actions, " << c.ranges.rows << " human rows; formats cover " << c.options.headroom
+    << " x the largest value seen.\n"
+    << "- Rounding: round half up everywhere (qmath.hpp); int16 activations saturate to [-32767, 32767].\n\n"
+    << "## Layers\n\n| Layer | Shape | Weights | Weight scale (per channel) | Output | Output scale | Accumulator bound | Saturated weights |\n"
+    << "|---|---|---|---|---|---|---|---|\n";
+  for (const LayerReport& r : qp.report) {
+    o << "| " << r.name << " | " << r.out << "x" << r.in << " | " << r.weight_type << " | " << std::setprecision(3)
+      << r.weight_scale_min << " .. " << r.weight_scale_max << " | " << r.out_format << (r.relu ? " ReLU" : "") << " | "
+      << r.out_scale << " | 2^" << std::fixed << std::setprecision(1) << r.accumulator_bound_log2 << std::defaultfloat
+      << (r.int32_accumulate ? " (int32)" : " (int64)") << " | " << r.saturated_weights << " |\n";
+  }
+  o << "\nAttention logit scale " << qp.alpha_scale;
+  if (qp.beta_scale > 0) o << ", attention2 logit scale " << qp.beta_scale;
+  o << ", crowd vector scale " << qp.crowd_scale << ".\n\nInput formats (fractional bits per feature): ";
+  for (std::size_t k = 0; k < qp.input_frac_bits.size(); ++k) o << (k ? " " : "") << int{qp.input_frac_bits[k]};
+  o << "\n\n## Work per decision (multiply-accumulates)\n\n| Humans | Naive | Executed (hoisted) | Ratio |\n|---|---|---|---|\n";
+  for (int n : {1, 5, qp.policy.max_humans}) {
+    const MacCount m = count_macs(qp, n);
+    o << "| " << n << " | " << m.naive << " | " << m.executed << " | " << std::setprecision(3)
+      << static_cast<double>(m.naive) / static_cast<double>(m.executed) << " |\n";
+  }
+  o << "\n## Footprint (32-bit target)\n\n"
+    << "- Flash (const tables): " << f.flash_bytes << " bytes, of which weights " << f.weight_bytes << ".\n"
+    << "- RAM: one static workspace of " << f.workspace_bytes << " bytes (" << f.max_humans << " humans, width "
+    << f.width << ", " << f.block << " actions per pass).\n"
+    << "- Stack: not computed by the generator; measure with the Cortex-M build (`-fstack-usage`).\n";
+  return o.str();
+}
+
+std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
+  nlohmann::json j;
+  j["name"] = opt.name;
+  j["source"] = opt.source;
+  j["fingerprint"] = opt.fingerprint;
+  j["precision"] = to_string(qp.precision);
+  j["policy"] = model::to_string(qp.kind);
+  const Calibration& c = qp.calibration;
+  j["calibration"] = {{"phase", sim::to_string(c.options.phase)}, {"first_case", c.options.first_case},
+                      {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"decisions", c.decisions},
+                      {"actions", c.ranges.actions}, {"rows", c.ranges.rows}, {"input_max", c.ranges.input_max},
+                      {"tensor_max", c.ranges.max_abs}};
+  for (const LayerReport& r : qp.report) {
+    j["layers"].push_back({{"name", r.name}, {"in", r.in}, {"out", r.out}, {"weight_type", r.weight_type},
+                           {"weight_scale_min", r.weight_scale_min}, {"weight_scale_max", r.weight_scale_max},
+                           {"out_scale", r.out_scale}, {"out_format", r.out_format}, {"relu", r.relu},
+                           {"int32_accumulate", r.int32_accumulate}, {"accumulator_bound_log2", r.accumulator_bound_log2},
+                           {"saturated_weights", r.saturated_weights}});
+  }
+  j["input_frac_bits"] = qp.input_frac_bits;
+  for (int n : {1, 5, qp.policy.max_humans}) {
+    const MacCount m = count_macs(qp, n);
+    j["macs"].push_back({{"humans", n}, {"naive", m.naive}, {"executed", m.executed}});
+  }
+  const Footprint f = footprint(qp);
+  j["footprint"] = {{"flash_bytes", f.flash_bytes}, {"weight_bytes", f.weight_bytes}, {"workspace_bytes", f.workspace_bytes},
+                    {"max_humans", f.max_humans}, {"width", f.width}, {"block", f.block}};
+  return j.dump(2) + "\n";
+}
+
+EmittedFiles emit(const QuantizedPolicy& qp, const EmitOptions& opt, const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw CodegenError("cannot create output directory '" + dir + "': " + ec.message());
+  EmittedFiles files;
+  files.header = (fs::path(dir) / (opt.name + ".hpp")).string();
+  files.source = (fs::path(dir) / (opt.name + ".cpp")).string();
+  files.report_md = (fs::path(dir) / (opt.name + "_report.md")).string();
+  files.report_json = (fs::path(dir) / (opt.name + "_report.json")).string();
+  const std::vector<std::pair<std::string, std::string>> out = {
+      {files.header, generated_header(qp, opt)},
+      {files.source, generated_source(qp, opt)},
+      {files.report_md, report_markdown(qp, opt)},
+      {files.report_json, report_json(qp, opt)}};
+  std::vector<std::string> temps;
+  for (const auto& [path, text] : out) {
+    const std::string tmp = path + ".tmp";
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) {
+      for (const auto& t : temps) fs::remove(t, ec);
+      fs::remove(tmp, ec);
+      throw CodegenError("cannot write '" + tmp + "'");
+    }
+    temps.push_back(tmp);
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    fs::rename(temps[i], out[i].first, ec);
+    if (ec) throw CodegenError("cannot rename '" + temps[i] + "': " + ec.message());
+  }
+  return files;
+}
+
+}  // namespace dsarl::codegen

@@ -1,0 +1,335 @@
+#include "dsarl/codegen/quantize.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "dsarl/model/value_policy.hpp"
+#include "dsarl/runtime/action_space.hpp"
+#include "dsarl/sim/episode.hpp"
+
+namespace dsarl::codegen {
+
+const char* to_string(Precision p) {
+  switch (p) {
+    case Precision::kQ16: return "q16";
+    case Precision::kQ8W16: return "q8w16";
+  }
+  return "?";
+}
+
+Precision parse_precision(const std::string& name) {
+  if (name == "q16") return Precision::kQ16;
+  if (name == "q8w16") return Precision::kQ8W16;
+  throw CodegenError("unknown precision '" + name + "': use q16 or q8w16");
+}
+
+const QuantizedPolicy::MlpTables* QuantizedPolicy::find(const std::string& name) const {
+  for (const MlpTables& m : mlps) {
+    if (m.name == name) return &m;
+  }
+  return nullptr;
+}
+
+namespace {
+
+// Feeds the lookahead's batches through the FloatGraph, recording ranges.
+class RecordingValueFunction final : public model::BatchValueFunction {
+ public:
+  RecordingValueFunction(const model::Model& m, Ranges& r) : graph_(m), dim_(m.arch.input_dim()), ranges_(r) {}
+  void values(const float* rows, int batch, int humans, float* out) override {
+    for (int b = 0; b < batch; ++b) {
+      out[b] = graph_.value(rows + static_cast<std::size_t>(b) * humans * dim_, humans, &ranges_);
+    }
+  }
+
+ private:
+  FloatGraph graph_;
+  int dim_;
+  Ranges& ranges_;
+};
+
+// Counts decisions for the report.
+class CountingPolicy final : public sim::RobotPolicy {
+ public:
+  explicit CountingPolicy(sim::RobotPolicy& inner) : inner_(inner) {}
+  std::string name() const override { return inner_.name(); }
+  sim::Vec2d act(sim::CrowdWorld& w) override {
+    ++decisions;
+    return inner_.act(w);
+  }
+  std::uint32_t decisions = 0;
+
+ private:
+  sim::RobotPolicy& inner_;
+};
+
+double round_half_up(double x) { return std::floor(x + 0.5); }
+
+}  // namespace
+
+Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
+                      const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+  Calibration c;
+  c.options = options;
+  auto recorder = std::make_shared<RecordingValueFunction>(m, c.ranges);
+  model::ValuePolicy policy(m, recorder);
+  policy.set_lookahead(model::LookaheadMode::kConstantVelocity);
+  CountingPolicy counting(policy);
+  sim::CrowdWorld world(m.env);
+  sim::EpisodeOptions eo;
+  eo.gamma = m.gamma;
+  sim::run_cases(world, counting, options.phase, options.first_case, options.episodes, eo,
+                 [&](const sim::EpisodeRecord&, std::uint32_t done, std::uint32_t total) {
+                   if (progress) progress(done, total);
+                 });
+  c.decisions = counting.decisions;
+  if (c.ranges.actions == 0) throw CodegenError("calibration saw no decision with humans: use more episodes");
+  return c;
+}
+
+q::Multiplier make_multiplier(double real, const std::string& what) {
+  if (!(real > 0.0) || !std::isfinite(real)) throw CodegenError(what + ": multiplier " + std::to_string(real) + " is not a positive number");
+  int e = 0;
+  const double frac = std::frexp(real, &e);  // real = frac * 2^e, frac in [0.5, 1)
+  std::int64_t mult = static_cast<std::int64_t>(round_half_up(frac * 32768.0));
+  if (mult == 32768) {
+    mult = 16384;
+    ++e;
+  }
+  const int shift = 15 - e;
+  if (shift < 1) throw CodegenError(what + ": multiplier " + std::to_string(real) + " is too large (>= 2^14)");
+  if (shift > 62) return {0, 1};  // below 2^-47: every accumulator maps to 0
+  return {static_cast<std::int32_t>(mult), shift};
+}
+
+namespace {
+
+struct Builder {
+  const model::Model& m;
+  Precision precision;
+  const Calibration& cal;
+  QuantizedPolicy& qp;
+
+  double activation_scale(const std::string& name) const {
+    const auto it = cal.ranges.max_abs.find(name);
+    if (it == cal.ranges.max_abs.end()) throw CodegenError("calibration has no range for '" + name + "'");
+    const double mx = it->second * cal.options.headroom;
+    return mx > 0.0 ? mx / 32767.0 : 1.0 / 32767.0;
+  }
+
+  // One layer: fold the input scales into the weights, per-channel weight
+  // scales, bias in accumulator units, requantization to out_scale (or Q16.16).
+  QuantizedPolicy::Layer layer(const std::string& name, const std::vector<double>& in_scale, double out_scale,
+                               bool relu, bool out_q16) {
+    const model::Tensor& w = m.tensors.at(name + ".weight");
+    const model::Tensor& b = m.tensors.at(name + ".bias");
+    const int out = w.shape[0];
+    const int in = w.shape[1];
+    if (static_cast<int>(in_scale.size()) != in) throw CodegenError(name + ": input width " + std::to_string(in) + " does not match the graph (" + std::to_string(in_scale.size()) + ")");
+    if (out > q::kMaxLayerWidth || in > 2 * q::kMaxLayerWidth) {
+      throw CodegenError(name + ": " + std::to_string(out) + "x" + std::to_string(in) + " exceeds the engine's width limit " + std::to_string(q::kMaxLayerWidth));
+    }
+    const double qmax = precision == Precision::kQ16 ? 32767.0 : 127.0;
+    QuantizedPolicy::Layer L;
+    L.name = name;
+    LayerReport rep;
+    rep.name = name;
+    rep.in = in;
+    rep.out = out;
+    rep.weight_type = precision == Precision::kQ16 ? "int16" : "int8";
+    rep.relu = relu;
+    rep.out_scale = out_q16 ? 1.0 / 65536.0 : out_scale;
+    rep.out_format = out_q16 ? "Q16.16" : "int16";
+    rep.weight_scale_min = std::numeric_limits<double>::infinity();
+    double worst_bound = 0.0;
+    for (int c = 0; c < out; ++c) {
+      double mx = 0.0;
+      for (int k = 0; k < in; ++k) {
+        const double v = static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
+        if (!std::isfinite(v)) throw CodegenError(name + ".weight[" + std::to_string(c) + "][" + std::to_string(k) + "] is not finite");
+        mx = std::max(mx, std::fabs(v));
+      }
+      const double target = out_q16 ? 1.0 / 65536.0 : out_scale;
+      const double sw = mx > 0.0 ? mx / qmax : target;
+      rep.weight_scale_min = std::min(rep.weight_scale_min, sw);
+      rep.weight_scale_max = std::max(rep.weight_scale_max, sw);
+      double bound = 0.0;
+      for (int k = 0; k < in; ++k) {
+        const double v = static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
+        double q = round_half_up(v / sw);
+        if (std::fabs(q) > qmax) {
+          q = std::clamp(q, -qmax, qmax);
+          ++rep.saturated_weights;
+        }
+        if (precision == Precision::kQ16) {
+          L.w16.push_back(static_cast<std::int16_t>(q));
+        } else {
+          L.w8.push_back(static_cast<std::int8_t>(q));
+        }
+        bound += std::fabs(q) * 32767.0;
+      }
+      const double bias = static_cast<double>(b.data[static_cast<std::size_t>(c)]);
+      if (!std::isfinite(bias)) throw CodegenError(name + ".bias[" + std::to_string(c) + "] is not finite");
+      const double bq = round_half_up(bias / sw);
+      if (std::fabs(bq) > std::ldexp(1.0, 46)) throw CodegenError(name + ".bias[" + std::to_string(c) + "] is out of range for its format (" + std::to_string(bias) + ")");
+      L.bias.push_back(static_cast<std::int64_t>(bq));
+      bound += std::fabs(bq);
+      worst_bound = std::max(worst_bound, bound);
+      L.requant.push_back(make_multiplier(sw / target, name + " channel " + std::to_string(c)));
+    }
+    if (worst_bound >= std::ldexp(1.0, 47)) throw CodegenError(name + ": accumulator bound 2^" + std::to_string(std::log2(worst_bound)) + " exceeds 2^47");
+    rep.accumulator_bound_log2 = std::log2(std::max(worst_bound, 1.0));
+    rep.int32_accumulate = precision == Precision::kQ8W16 && worst_bound < std::ldexp(1.0, 31);
+    L.view = {in, out, nullptr, nullptr, nullptr, nullptr, static_cast<std::uint8_t>(relu ? 1 : 0),
+              static_cast<std::uint8_t>(out_q16 ? 1 : 0), static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0)};
+    out_report().push_back(rep);
+    return L;
+  }
+
+  std::vector<LayerReport>& out_report() { return qp.report; }
+
+  // An MLP whose input has per-column scales `in_scale`; returns its output scale.
+  double mlp(const std::string& name, std::size_t count, std::vector<double> in_scale, bool last_relu, bool value_head) {
+    QuantizedPolicy::MlpTables t;
+    t.name = name;
+    double s_out = 0.0;
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::string lname = name + "." + std::to_string(2 * k);
+      const bool last = k + 1 == count;
+      const bool relu = !last || last_relu;
+      const bool q16out = last && value_head;
+      s_out = q16out ? 1.0 / 65536.0 : activation_scale(name + "." + std::to_string(k));
+      t.layers.push_back(layer(lname, in_scale, s_out, relu, q16out));
+      const int width = m.tensors.at(lname + ".weight").shape[0];
+      in_scale.assign(static_cast<std::size_t>(width), s_out);
+    }
+    qp.mlps.push_back(std::move(t));
+    return s_out;
+  }
+};
+
+void point_views(QuantizedPolicy& qp) {
+  for (QuantizedPolicy::MlpTables& t : qp.mlps) {
+    t.views.clear();
+    for (QuantizedPolicy::Layer& L : t.layers) {
+      L.view.w16 = L.w16.empty() ? nullptr : L.w16.data();
+      L.view.w8 = L.w8.empty() ? nullptr : L.w8.data();
+      L.view.bias = L.bias.data();
+      L.view.requant = L.requant.data();
+      t.views.push_back(L.view);
+    }
+  }
+  auto view = [&](const std::string& name) -> q::Mlp {
+    const QuantizedPolicy::MlpTables* t = qp.find(name);
+    if (t == nullptr) return {nullptr, 0};
+    return {t->views.data(), static_cast<std::int32_t>(t->views.size())};
+  };
+  q::Network& net = qp.policy.net;
+  net.input_frac_bits = qp.input_frac_bits.data();
+  net.mlp1 = view("mlp1");
+  net.mlp2 = view("mlp2");
+  net.attention = view("attention");
+  net.attention2 = view("attention2");
+  net.mlp3 = view("mlp3");
+  qp.policy.actions.speed_fraction = qp.speed_fraction.data();
+  qp.policy.actions.heading_cos = qp.heading_cos.data();
+  qp.policy.actions.heading_sin = qp.heading_sin.data();
+}
+
+}  // namespace
+
+std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& cal,
+                                          int max_humans) {
+  model::validate(m);
+  FloatGraph check(m);  // throws for unsupported architectures
+  const model::Architecture& a = m.arch;
+  if (max_humans < 1 || max_humans > q::kObservationCapacity) {
+    throw CodegenError("max humans " + std::to_string(max_humans) + " is outside 1.." + std::to_string(q::kObservationCapacity));
+  }
+  if (m.actions.count() > q::kMaxDecisionActions) {
+    throw CodegenError("action space of " + std::to_string(m.actions.count()) + " actions exceeds the engine's " + std::to_string(q::kMaxDecisionActions));
+  }
+  if (a.input_dim() > q::kMaxInputDim) throw CodegenError("input width " + std::to_string(a.input_dim()) + " exceeds " + std::to_string(q::kMaxInputDim));
+  if (m.lookahead != model::LookaheadMode::kConstantVelocity) {
+    // Not an error: a board can only run constant velocity; say so in the report.
+  }
+  const int ed = a.mlp1.back();
+  const int pd = a.mlp2.back();
+  if (a.kind == model::PolicyKind::kDsarl && ed != pd) {
+    throw CodegenError("mlp1 output (" + std::to_string(ed) + ") and mlp2 output (" + std::to_string(pd) + ") must be equal for DSARL's (c + d) / 2");
+  }
+  if (a.attention.back() != 1 || a.mlp3.back() != 1 || (a.kind == model::PolicyKind::kDsarl && a.attention2.back() != 1)) {
+    throw CodegenError("attention and mlp3 must end in one output");
+  }
+  if (cal.ranges.input_max.size() != static_cast<std::size_t>(a.input_dim())) {
+    throw CodegenError("calibration was made for another input width");
+  }
+
+  auto qp = std::make_unique<QuantizedPolicy>();
+  qp->precision = precision;
+  qp->kind = a.kind;
+  qp->calibration = cal;
+  Builder b{m, precision, cal, *qp};
+
+  // Input formats: a power of two per feature, the most fractional bits that
+  // still hold headroom x the largest value seen (0..16).
+  const int dim = a.input_dim();
+  for (int k = 0; k < dim; ++k) {
+    const double mx = cal.ranges.input_max[static_cast<std::size_t>(k)] * cal.options.headroom;
+    int frac = 16;
+    if (mx > 0.0) frac = std::clamp(static_cast<int>(std::floor(std::log2(32767.0 / mx))), 0, 16);
+    qp->input_frac_bits.push_back(static_cast<std::int8_t>(frac));
+    qp->input_scale.push_back(std::ldexp(1.0, -frac));
+  }
+
+  const double s_e = b.mlp("mlp1", a.mlp1.size(), qp->input_scale, true, false);
+  const double s_p = b.mlp("mlp2", a.mlp2.size(), std::vector<double>(static_cast<std::size_t>(ed), s_e), false, false);
+  const int att_in = a.with_global_state ? 2 * ed : ed;
+  qp->alpha_scale = b.mlp("attention", a.attention.size(), std::vector<double>(static_cast<std::size_t>(att_in), s_e), false, false);
+  if (a.kind == model::PolicyKind::kDsarl) {
+    qp->beta_scale = b.mlp("attention2", a.attention2.size(), std::vector<double>(static_cast<std::size_t>(2 * pd), s_p), false, false);
+  }
+  qp->crowd_scale = b.activation_scale("crowd");
+  std::vector<double> head_scale(qp->input_scale.begin(), qp->input_scale.begin() + kSelfDim);
+  head_scale.resize(static_cast<std::size_t>(kSelfDim + pd), qp->crowd_scale);
+  b.mlp("mlp3", a.mlp3.size(), head_scale, false, true);
+
+  q::Policy& p = qp->policy;
+  q::Network& net = p.net;
+  const bool dsarl = a.kind == model::PolicyKind::kDsarl;
+  net.kind = dsarl ? q::NetKind::kDsarl : q::NetKind::kSarl;
+  net.with_local_map = a.with_local_map ? 1 : 0;
+  net.with_global_state = a.with_global_state ? 1 : 0;
+  net.map_cell_num = a.with_local_map ? a.local_map.cell_num : 0;
+  net.map_channels = a.with_local_map ? a.local_map.channels : 0;
+  net.map_cell_size = Q16::from_double(a.with_local_map ? a.local_map.cell_size : 1.0);
+  net.input_dim = dim;
+  net.alpha_to_q16 = make_multiplier(qp->alpha_scale * 65536.0, "attention logits");
+  net.beta_to_q16 = dsarl ? make_multiplier(qp->beta_scale * 65536.0, "attention2 logits") : q::Multiplier{0, 1};
+  const double half = dsarl ? 0.5 : 1.0;  // k = (c + d) / 2
+  net.crowd_from_p = make_multiplier(s_p / 32768.0 * half / qp->crowd_scale, "crowd (c)");
+  net.crowd_from_e = dsarl ? make_multiplier(s_e / 32768.0 * half / qp->crowd_scale, "crowd (d)") : q::Multiplier{0, 1};
+
+  q::ActionTable& t = p.actions;
+  t.count = m.actions.count();
+  t.include_stop = m.actions.include_stop ? 1 : 0;
+  t.speed_samples = m.actions.speed_samples;
+  t.rotation_samples = m.actions.rotation_samples;
+  for (int i = 0; i < m.actions.speed_samples; ++i) {
+    qp->speed_fraction.push_back(Q16::from_double(action_speed(i, m.actions.speed_samples, 1.0)));
+  }
+  for (int k = 0; k < m.actions.rotation_samples; ++k) {
+    const double th = action_heading(k, m.actions.rotation_samples);
+    qp->heading_cos.push_back(Q16::from_double(std::cos(th)));
+    qp->heading_sin.push_back(Q16::from_double(std::sin(th)));
+  }
+  p.time_step = Q16::from_double(m.env.time_step);
+  p.log_gamma = Q16::from_double(std::log(m.gamma));
+  p.reward = reward_constants<Q16>(m.env.reward);
+  p.max_humans = max_humans;
+  point_views(*qp);
+  return qp;
+}
+
+}  // namespace dsarl::codegen

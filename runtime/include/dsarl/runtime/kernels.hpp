@@ -1,0 +1,171 @@
+// Fixed-point network kernels, flat C-style APIs (CMSIS-NN's shape).
+//
+// Each kernel has a plain *reference* version (one row at a time, int64
+// accumulation, the arithmetic spelled out) and, where it pays, an
+// *optimized* version that must give bit-identical outputs (tests hold them
+// equal on generated vectors). Both follow qmath.hpp's single rounding rule.
+//
+// Layout: weights row-major [out][w_stride] (torch's nn.Linear layout); a
+// layer may use only the columns [col0, col0 + cols) of a wider matrix, which
+// is how a concatenated input ([x_i, mean x] or [self, rest]) is split into
+// parts that are computed at different times.
+//
+// Weight types: int16 (q16) or int8 (q8w16); activations are always int16.
+#pragma once
+
+#include <cstdint>
+
+#include "dsarl/runtime/fixed_q16.hpp"
+#include "dsarl/runtime/qmath.hpp"
+
+namespace dsarl::q {
+
+// ---------------------------------------------------------------- reference
+
+// acc[o] += sum_k w[o * w_stride + k] * x[k], k < cols (int64, exact).
+template <class W>
+void dense_accumulate_ref(const std::int16_t* x, int cols, const W* w, int w_stride, int out, std::int64_t* acc) {
+  for (int o = 0; o < out; ++o) {
+    const W* row = w + static_cast<std::int64_t>(o) * w_stride;
+    std::int64_t sum = 0;
+    for (int k = 0; k < cols; ++k) sum += static_cast<std::int64_t>(row[k]) * x[k];
+    acc[o] += sum;
+  }
+}
+
+// y[o] = requantize(acc[o]), then ReLU if asked.
+inline void requantize_ref(const std::int64_t* acc, const Multiplier* rq, int n, bool relu, std::int16_t* y) {
+  for (int o = 0; o < n; ++o) {
+    const std::int16_t v = requantize16(acc[o], rq[o]);
+    y[o] = (relu && v < 0) ? std::int16_t{0} : v;
+  }
+}
+
+// One dense layer on one row: y = act(requantize(bias + W x)).
+template <class W>
+void dense_ref(const std::int16_t* x, int in, const W* w, const std::int64_t* bias, const Multiplier* rq, int out,
+               bool relu, std::int64_t* scratch_acc, std::int16_t* y) {
+  for (int o = 0; o < out; ++o) scratch_acc[o] = bias[o];
+  dense_accumulate_ref(x, in, w, in, out, scratch_acc);
+  requantize_ref(scratch_acc, rq, out, relu, y);
+}
+
+// mean[k] = round_div(sum_i rows[i * stride + k], n), n >= 1. The mean has the
+// scale of the rows, so it needs no requantization.
+inline void mean_rows_ref(const std::int16_t* rows, int n, int width, int stride, std::int16_t* mean) {
+  for (int k = 0; k < width; ++k) {
+    std::int64_t sum = 0;
+    for (int i = 0; i < n; ++i) sum += rows[static_cast<std::int64_t>(i) * stride + k];
+    mean[k] = saturate16(round_div(sum, n));
+  }
+}
+
+// Softmax over n >= 1 logits (int16, real = logit * scale). `to_q16` maps a
+// logit difference to Q16.16 (scale * 2^16). Output: weights in Q15
+// (32768 = 1), each round_div(e_i * 2^15, sum e), where e_i = exp(l_i - max)
+// in Q16.16 (so e_max = 65536 and the sum is never 0).
+inline void softmax_q15_ref(const std::int16_t* logits, int n, Multiplier to_q16, std::int32_t* weights_q15) {
+  std::int32_t m = logits[0];
+  for (int i = 1; i < n; ++i) m = logits[i] > m ? logits[i] : m;
+  std::int64_t sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const std::int32_t x = saturate32(apply_multiplier(static_cast<std::int64_t>(logits[i]) - m, to_q16));
+    const std::int32_t e = exp(Q16::from_raw(x)).raw;
+    weights_q15[i] = e;
+    sum += e;
+  }
+  for (int i = 0; i < n; ++i) {
+    weights_q15[i] = static_cast<std::int32_t>(round_div(static_cast<std::int64_t>(weights_q15[i]) << 15, sum));
+  }
+}
+
+// acc[k] = sum_i w_q15[i] * rows[i * stride + k] (int64), k < width.
+inline void weighted_sum_ref(const std::int32_t* w_q15, const std::int16_t* rows, int n, int width, int stride,
+                             std::int64_t* acc) {
+  for (int k = 0; k < width; ++k) {
+    std::int64_t sum = 0;
+    for (int i = 0; i < n; ++i) sum += static_cast<std::int64_t>(w_q15[i]) * rows[static_cast<std::int64_t>(i) * stride + k];
+    acc[k] = sum;
+  }
+}
+
+// ---------------------------------------------------------------- optimized
+
+// Dot product of int16 activations and weights over `cols` columns,
+// pairwise: each pair of products is summed in int32 before widening. That is
+// exact because activations and weights are within [-32767, 32767]
+// (2 * 32767^2 < 2^31), and it is the shape of a dual MAC (SMLALD, pmaddwd).
+template <class W>
+inline std::int64_t dot_pairs(const std::int16_t* x, const W* w, int cols) {
+  std::int64_t acc = 0;
+  int k = 0;
+  for (; k + 1 < cols; k += 2) {
+    const std::int32_t pair = static_cast<std::int32_t>(x[k]) * w[k] + static_cast<std::int32_t>(x[k + 1]) * w[k + 1];
+    acc += pair;
+  }
+  if (k < cols) acc += static_cast<std::int32_t>(x[k]) * w[k];
+  return acc;
+}
+
+// int8 weights: products are below 2^22, so a whole row fits an int32 when
+// the codegen has proven sum_k |w_k| * 32767 + |bias| < 2^31 for the layer.
+inline std::int64_t dot_int32(const std::int16_t* x, const std::int8_t* w, int cols) {
+  std::int32_t acc = 0;
+  for (int k = 0; k < cols; ++k) acc += static_cast<std::int32_t>(x[k]) * w[k];
+  return acc;
+}
+
+// Several rows through one layer, four rows per pass over each weight row so
+// that a weight row loaded once serves four rows (several humans or several
+// candidate actions). y[r][o] = act(requantize(init_rows[r][o] + W[o][0..cols) . x[r])):
+// init_rows[r] points at row r's starting accumulators (the bias, or the bias
+// plus a part of the layer computed ahead). Bit-identical to the reference.
+template <class W, bool kInt32Accumulate = false>
+void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
+                    const std::int64_t* const* init_rows, const Multiplier* rq, int out, bool relu,
+                    std::int16_t* y, int y_stride) {
+  auto dot = [&](const std::int16_t* xr, const W* wr) -> std::int64_t {
+    if constexpr (kInt32Accumulate) {
+      return dot_int32(xr, wr, cols);
+    } else {
+      return dot_pairs(xr, wr, cols);
+    }
+  };
+  auto store = [&](int r, int o, std::int64_t acc) {
+    const std::int16_t v = requantize16(acc + init_rows[r][o], rq[o]);
+    y[static_cast<std::int64_t>(r) * y_stride + o] = (relu && v < 0) ? std::int16_t{0} : v;
+  };
+  int r = 0;
+  for (; r + 3 < rows; r += 4) {
+    const std::int16_t* x0 = x + static_cast<std::int64_t>(r) * x_stride;
+    const std::int16_t* x1 = x0 + x_stride;
+    const std::int16_t* x2 = x1 + x_stride;
+    const std::int16_t* x3 = x2 + x_stride;
+    for (int o = 0; o < out; ++o) {
+      const W* wr = w + static_cast<std::int64_t>(o) * w_stride;
+      store(r, o, dot(x0, wr));
+      store(r + 1, o, dot(x1, wr));
+      store(r + 2, o, dot(x2, wr));
+      store(r + 3, o, dot(x3, wr));
+    }
+  }
+  for (; r < rows; ++r) {
+    const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
+    for (int o = 0; o < out; ++o) store(r, o, dot(xr, w + static_cast<std::int64_t>(o) * w_stride));
+  }
+}
+
+// acc[r][o] = bias[o] + W[o][0..cols) . x[r], no requantization: the part of
+// a split layer that is computed ahead (once per decision or per action).
+template <class W>
+void dense_rows_accumulate_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
+                               const std::int64_t* bias, int out, std::int64_t* acc, int acc_stride) {
+  for (int r = 0; r < rows; ++r) {
+    const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
+    for (int o = 0; o < out; ++o) {
+      acc[static_cast<std::int64_t>(r) * acc_stride + o] = bias[o] + dot_pairs(xr, w + static_cast<std::int64_t>(o) * w_stride, cols);
+    }
+  }
+}
+
+}  // namespace dsarl::q

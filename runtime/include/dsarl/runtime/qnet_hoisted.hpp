@@ -1,0 +1,178 @@
+// The hoisted fixed-point engine that generated code runs. Same integers as
+// qnet_reference.hpp (bit-identical, tested), less work:
+//  - the local maps' part of mlp1's first layer (bias included) is computed
+//    once per decision per human, since the maps do not depend on the action;
+//  - the mean terms of the attention inputs ([e_i, mean e], [p_i, mean p])
+//    are one product per action instead of one per human;
+//  - candidate actions go through the layers in blocks, so every weight row
+//    loaded serves block x humans rows (four at a time in the kernel).
+// Integer addition is associative, so splitting a layer's dot product into
+// parts computed at different times changes nothing in the result.
+#pragma once
+
+#include <cstdint>
+
+#include "dsarl/runtime/fixed_lookahead.hpp"
+#include "dsarl/runtime/kernels.hpp"
+#include "dsarl/runtime/qpolicy.hpp"
+
+namespace dsarl::q {
+
+// kWidth: the widest layer, kMapSize: the local map size (>= 1),
+// kBlock: candidate actions per pass.
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4>
+struct HoistedWorkspace {
+  static constexpr int kRows = kMaxHumans * kBlock;
+  static constexpr int kFeatureStride = kJointDim + 1;  // 14: even, for the pairwise kernel
+  DecisionContext<kMaxHumans, kMapSize> ctx;
+  std::int64_t map_acc[kMaxHumans][kWidth];  // bias + W_map . map_i
+  std::int64_t mean_acc[kBlock][kWidth];     // bias + W_mean . mean
+  const std::int64_t* init[kRows];
+  std::int16_t x[kRows][kFeatureStride];
+  std::int16_t buf_a[kRows][kWidth], buf_b[kRows][kWidth];
+  std::int16_t e[kRows][kWidth], p[kRows][kWidth];
+  std::int16_t mean[kWidth];
+  std::int16_t alpha[kRows], beta[kRows];
+  std::int16_t head_in[kBlock][kWidth + kSelfDim];
+  std::int16_t head_out[kBlock][kWidth];
+  std::int32_t weights[kMaxHumans];
+  std::int64_t crowd_acc[kWidth], crowd_acc2[kWidth];
+  Q16 rewards[kMaxDecisionActions];
+  Q16 v[kMaxDecisionActions];
+};
+
+// rows x layer with per-row starting accumulators, dispatching on the weight type.
+inline void layer_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0, int cols,
+                       const std::int64_t* const* init, std::int16_t* y, int y_stride) {
+  if (L.w16 != nullptr) {
+    dense_rows_opt<std::int16_t>(x, x_stride, rows, L.w16 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
+                                 y_stride);
+  } else if (L.int32_accumulate) {
+    dense_rows_opt<std::int8_t, true>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0,
+                                      y, y_stride);
+  } else {
+    dense_rows_opt<std::int8_t>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
+                                y_stride);
+  }
+}
+
+inline void layer_accumulate_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0,
+                                  int cols, std::int64_t* acc, int acc_stride) {
+  if (L.w16 != nullptr) {
+    dense_rows_accumulate_opt(x, x_stride, rows, L.w16 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
+  } else {
+    dense_rows_accumulate_opt(x, x_stride, rows, L.w8 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
+  }
+}
+
+// Layers [first, end) of an MLP on `rows` rows. Intermediate results
+// ping-pong between s0 and s1 (`in` may be s0); the last layer writes to
+// `out`, which must be none of in, s0, s1.
+inline void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, int in_stride, int rows,
+                     const std::int64_t** init, std::int16_t* s0, std::int16_t* s1, int scratch_stride,
+                     std::int16_t* out, int out_stride) {
+  const std::int16_t* src = in;
+  int src_stride = in_stride;
+  for (int l = first; l < end; ++l) {
+    const DenseLayer& L = m.layers[l];
+    for (int r = 0; r < rows; ++r) init[r] = L.bias;
+    const bool last = l == end - 1;
+    std::int16_t* dst = last ? out : (src == s0 ? s1 : s0);
+    const int dst_stride = last ? out_stride : scratch_stride;
+    layer_rows(L, src, src_stride, rows, 0, L.in, init, dst, dst_stride);
+    src = dst;
+    src_stride = dst_stride;
+  }
+}
+
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock>
+void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
+                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock>& ws) {
+  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock>;
+  if (!begin_decision(p, obs, out, ws.ctx)) return;
+  const Network& net = p.net;
+  const int n = ws.ctx.n;
+  const DenseLayer& first = net.mlp1.layers[0];
+  const int map_size = net.input_dim - kJointDim;
+  const int ed = net.mlp1.layers[net.mlp1.count - 1].out;
+  const int pd = net.mlp2.layers[net.mlp2.count - 1].out;
+
+  // Once per decision: bias + the local maps' columns of mlp1's first layer.
+  for (int i = 0; i < n; ++i) {
+    for (int o = 0; o < first.out; ++o) ws.map_acc[i][o] = first.bias[o];
+  }
+  if (map_size > 0) layer_accumulate_rows(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size, &ws.map_acc[0][0], kWidth);
+
+  for (int a0 = 0; a0 < p.actions.count; a0 += kBlock) {
+    const int block = (p.actions.count - a0) < kBlock ? (p.actions.count - a0) : kBlock;
+    const int rows = block * n;
+    for (int b = 0; b < block; ++b) {
+      ws.rewards[a0 + b] = action_features(p, ws.ctx, a0 + b, &ws.x[b * n][0], Ws::kFeatureStride);
+    }
+    // mlp1 layer 0: the 13 action-dependent columns on top of map_acc.
+    for (int r = 0; r < rows; ++r) ws.init[r] = ws.map_acc[r % n];
+    std::int16_t* h = net.mlp1.count == 1 ? &ws.e[0][0] : &ws.buf_a[0][0];
+    layer_rows(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kJointDim, ws.init, h, kWidth);
+    mlp_rows(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
+             &ws.e[0][0], kWidth);
+    mlp_rows(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
+             &ws.p[0][0], kWidth);
+
+    // Attention: [e_i, mean e] . W = W_e e_i + (bias + W_mean mean e), the
+    // second part once per action.
+    const DenseLayer& att0 = net.attention.layers[0];
+    for (int b = 0; b < block; ++b) {
+      if (net.with_global_state) {
+        mean_rows_ref(&ws.e[b * n][0], n, ed, kWidth, ws.mean);
+        layer_accumulate_rows(att0, ws.mean, kWidth, 1, ed, ed, ws.mean_acc[b], kWidth);
+      } else {
+        for (int o = 0; o < att0.out; ++o) ws.mean_acc[b][o] = att0.bias[o];
+      }
+      for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
+    }
+    layer_rows(att0, &ws.e[0][0], kWidth, rows, 0, ed, ws.init, &ws.buf_a[0][0], kWidth);
+    mlp_rows(net.attention, 1, net.attention.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
+             &ws.buf_b[0][0], kWidth, ws.alpha, 1);
+    if (net.kind == NetKind::kDsarl) {
+      const DenseLayer& bt0 = net.attention2.layers[0];
+      for (int b = 0; b < block; ++b) {
+        mean_rows_ref(&ws.p[b * n][0], n, pd, kWidth, ws.mean);
+        layer_accumulate_rows(bt0, ws.mean, kWidth, 1, pd, pd, ws.mean_acc[b], kWidth);
+        for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
+      }
+      layer_rows(bt0, &ws.p[0][0], kWidth, rows, 0, pd, ws.init, &ws.buf_a[0][0], kWidth);
+      mlp_rows(net.attention2, 1, net.attention2.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
+               &ws.buf_b[0][0], kWidth, ws.beta, 1);
+    }
+
+    // Per action: softmax, weighted sums, the value head's input.
+    for (int b = 0; b < block; ++b) {
+      softmax_q15_ref(&ws.alpha[b * n], n, net.alpha_to_q16, ws.weights);
+      weighted_sum_ref(ws.weights, &ws.p[b * n][0], n, pd, kWidth, ws.crowd_acc);
+      if (net.kind == NetKind::kDsarl) {
+        softmax_q15_ref(&ws.beta[b * n], n, net.beta_to_q16, ws.weights);
+        weighted_sum_ref(ws.weights, &ws.e[b * n][0], n, ed, kWidth, ws.crowd_acc2);
+      }
+      std::int16_t* head = ws.head_in[b];
+      for (int k = 0; k < kSelfDim; ++k) head[k] = ws.x[b * n][k];
+      for (int k = 0; k < pd; ++k) {
+        std::int64_t crowd = apply_multiplier(ws.crowd_acc[k], net.crowd_from_p);
+        if (net.kind == NetKind::kDsarl) crowd += apply_multiplier(ws.crowd_acc2[k], net.crowd_from_e);
+        head[kSelfDim + k] = saturate16(crowd);
+      }
+    }
+    // mlp3 over the block's rows; its last layer writes V in Q16.16.
+    const DenseLayer& head_last = net.mlp3.layers[net.mlp3.count - 1];
+    mlp_rows(net.mlp3, 0, net.mlp3.count - 1, &ws.head_in[0][0], kWidth + kSelfDim, block, ws.init, &ws.buf_a[0][0],
+             &ws.buf_b[0][0], kWidth, &ws.head_out[0][0], kWidth);
+    for (int b = 0; b < block; ++b) {
+      const std::int16_t* xr = ws.head_out[b];
+      const std::int64_t acc = head_last.bias[0] + ((head_last.w16 != nullptr) ? dot_pairs(xr, head_last.w16, head_last.in)
+                                                                               : dot_pairs(xr, head_last.w8, head_last.in));
+      ws.v[a0 + b] = Q16::from_raw(requantize32(acc, head_last.requant[0]));
+    }
+  }
+  finish_decision(p, ws.ctx, ws.rewards, ws.v, out);
+}
+
+}  // namespace dsarl::q
