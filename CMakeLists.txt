@@ -12,6 +12,11 @@ option(DSARL_HOST "Build host tools, simulator, tests and benchmarks" ON)
 option(DSARL_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
 
 include(cmake/Warnings.cmake)
+option(DSARL_AVX2 "Host build: use AVX2 when this machine has it" ON)
+if(DSARL_HOST AND DSARL_AVX2)
+  include(cmake/HostCpu.cmake)
+endif()
+
 if(DSARL_HOST)
   include(cmake/Dependencies.cmake)
   include(cmake/Sanitizers.cmake)

@@ -9,7 +9,8 @@ add_executable(dsarl_unit_tests
   unit/crowdnav_golden_test.cpp
   unit/features_test.cpp
   unit/fixed_q16_test.cpp
-  unit/model_test.cpp)
+  unit/model_test.cpp
+  unit/kernels_test.cpp)
 target_link_libraries(dsarl_unit_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 dsarl_warnings(dsarl_unit_tests)
@@ -43,3 +44,31 @@ if(Torch_FOUND)
   dsarl_warnings(dsarl_crowdnav_import_tests)
   gtest_discover_tests(dsarl_crowdnav_import_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 endif()
+
+# Generated kernels (`dsarl codegen` at build time) against the runtime's
+# reference engine, the in-memory engines and the float policy.
+set(DSARL_GENERATED_EPISODES 5)
+dsarl_generated_kernel(dsarl_test_kernel_dsarl_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION q16 NAME dsarl_invisible_q16 EPISODES ${DSARL_GENERATED_EPISODES})
+dsarl_generated_kernel(dsarl_test_kernel_dsarl_q8w16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION q8w16 NAME dsarl_invisible_q8w16 EPISODES ${DSARL_GENERATED_EPISODES})
+dsarl_generated_kernel(dsarl_test_kernel_sarl_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/sarl_invisible.json
+  PRECISION q16 NAME sarl_invisible_q16 EPISODES ${DSARL_GENERATED_EPISODES})
+add_executable(dsarl_codegen_tests codegen/codegen_test.cpp)
+target_link_libraries(dsarl_codegen_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16
+  dsarl_test_kernel_dsarl_q8w16 dsarl_test_kernel_sarl_q16 GTest::gtest_main)
+target_compile_definitions(dsarl_codegen_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights"
+  DSARL_GENERATED_CALIBRATION_EPISODES=${DSARL_GENERATED_EPISODES})
+dsarl_warnings(dsarl_codegen_tests)
+gtest_discover_tests(dsarl_codegen_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+
+add_executable(dsarl_noheap_tests codegen/no_heap_test.cpp)
+target_link_libraries(dsarl_noheap_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16 GTest::gtest_main)
+target_link_options(dsarl_noheap_tests PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc)
+target_compile_definitions(dsarl_noheap_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights")
+dsarl_warnings(dsarl_noheap_tests)
+gtest_discover_tests(dsarl_noheap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+
+# The generated kernel is built without exceptions: nothing in it may throw.
+add_test(NAME generated_kernel_has_no_exceptions
+  COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_q16> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")

@@ -39,7 +39,7 @@ class ComparingPolicy final : public sim::RobotPolicy {
       }
       if (decision_.action == float_.last_action()) ++a.same_action;
       for (std::size_t k = 0; k < fv.size(); ++k) {
-        const double err = std::fabs(decision_.values[k].to_double() - static_cast<double>(fv[k]));
+        const double err = std::fabs(std::ldexp(decision_.values[k], -q::kValueFracBits) - static_cast<double>(fv[k]));
         a.max_value_error = std::max(a.max_value_error, err);
         sums_[e] += err;
         ++counts_[e];

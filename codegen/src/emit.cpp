@@ -176,7 +176,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
       const auto& L = m.layers[l];
       const std::string n = cpp_name(L.name);
       o << "// " << L.name << ": " << L.view.in << " -> " << L.view.out << (L.view.relu ? ", ReLU" : "")
-        << (L.view.output_q16 ? ", output Q16.16" : ", output int16")
+        << (L.view.output_value ? ", output V in Q8.24" : ", output int16")
         << (L.view.int32_accumulate ? ", int32 accumulation" : "") << "\n";
       if (!L.w16.empty()) emit_array(o, "std::int16_t", n + "_weight", L.w16, 16);
       if (!L.w8.empty()) emit_array(o, "std::int8_t", n + "_weight", L.w8, 24);
@@ -193,7 +193,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
       const std::string n = cpp_name(L.name);
       o << "    {" << L.view.in << ", " << L.view.out << ", " << (L.w16.empty() ? "nullptr" : n + "_weight") << ", "
         << (L.w8.empty() ? "nullptr" : n + "_weight") << ", " << n << "_bias, " << n << "_requant, "
-        << int{L.view.relu} << ", " << int{L.view.output_q16} << ", " << int{L.view.int32_accumulate} << "},\n";
+        << int{L.view.relu} << ", " << int{L.view.output_value} << ", " << int{L.view.int32_accumulate} << "},\n";
     }
     o << "};\n\n";
   }
@@ -206,6 +206,15 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
   q16_array("kSpeedFraction", qp.speed_fraction);
   q16_array("kHeadingCos", qp.heading_cos);
   q16_array("kHeadingSin", qp.heading_sin);
+  auto multipliers = [&](const std::string& name, const std::vector<q::Multiplier>& v) {
+    if (v.empty()) return;
+    o << "const Multiplier " << name << "[" << v.size() << "] = {";
+    for (std::size_t c = 0; c < v.size(); ++c) o << (c % 8 == 0 ? "\n    " : " ") << multiplier(v[c]) << ",";
+    o << "};\n";
+  };
+  o << "// Weighted sums of the attention pass(es) -> the value head's crowd input, per channel.\n";
+  multipliers("kCrowdFromP", qp.crowd_from_p);
+  multipliers("kCrowdFromE", qp.crowd_from_e);
   auto mlp_ref = [&](const std::string& name) -> std::string {
     const auto* t = qp.find(name);
     if (t == nullptr) return "{nullptr, 0}";
@@ -218,7 +227,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << net.map_channels << ", " << q16(net.map_cell_size) << ", " << net.input_dim << ", kInputFracBits,\n     "
     << mlp_ref("mlp1") << ", " << mlp_ref("mlp2") << ", " << mlp_ref("attention") << ", " << mlp_ref("attention2")
     << ", " << mlp_ref("mlp3") << ",\n     " << multiplier(net.alpha_to_q16) << ", " << multiplier(net.beta_to_q16)
-    << ", " << multiplier(net.crowd_from_p) << ", " << multiplier(net.crowd_from_e) << "},\n"
+    << ", kCrowdFromP, " << (qp.crowd_from_e.empty() ? "nullptr" : "kCrowdFromE") << "},\n"
     << "    {" << p.actions.count << ", " << int{p.actions.include_stop} << ", " << p.actions.speed_samples << ", "
     << p.actions.rotation_samples << ", kSpeedFraction, kHeadingCos, kHeadingSin},\n"
     << "    " << q16(p.time_step) << ",  // time step\n"
@@ -248,20 +257,21 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << "- Calibration: float policy (constant-velocity lookahead, greedy) on " << sim::to_string(c.options.phase)
     << " cases " << c.options.first_case << ".." << (c.options.first_case + c.options.episodes - 1)
     << " (world seed = CrowdNav's phase offset + case), " << c.decisions << " decisions, " << c.ranges.actions
-    << " candidate actions, " << c.ranges.rows << " human rows; formats cover " << c.options.headroom
-    << " x the largest value seen.\n"
+    << " candidate actions, " << c.ranges.rows << " human rows; activation formats cover " << c.options.headroom
+    << " x the largest value seen per channel (at least 1/8 of the tensor's), input formats "
+    << c.options.input_headroom << " x.\n"
     << "- Rounding: round half up everywhere (qmath.hpp); int16 activations saturate to [-32767, 32767].\n\n"
-    << "## Layers\n\n| Layer | Shape | Weights | Weight scale (per channel) | Output | Output scale | Accumulator bound | Saturated weights |\n"
+    << "## Layers\n\n| Layer | Shape | Weights | Weight scale (per channel) | Output | Output scale (per channel) | Accumulator bound | Saturated weights |\n"
     << "|---|---|---|---|---|---|---|---|\n";
   for (const LayerReport& r : qp.report) {
     o << "| " << r.name << " | " << r.out << "x" << r.in << " | " << r.weight_type << " | " << std::setprecision(3)
       << r.weight_scale_min << " .. " << r.weight_scale_max << " | " << r.out_format << (r.relu ? " ReLU" : "") << " | "
-      << r.out_scale << " | 2^" << std::fixed << std::setprecision(1) << r.accumulator_bound_log2 << std::defaultfloat
+      << r.out_scale_min << " .. " << r.out_scale_max << " | 2^" << std::fixed << std::setprecision(1) << r.accumulator_bound_log2 << std::defaultfloat
       << (r.int32_accumulate ? " (int32)" : " (int64)") << " | " << r.saturated_weights << " |\n";
   }
   o << "\nAttention logit scale " << qp.alpha_scale;
   if (qp.beta_scale > 0) o << ", attention2 logit scale " << qp.beta_scale;
-  o << ", crowd vector scale " << qp.crowd_scale << ".\n\nInput formats (fractional bits per feature): ";
+  o << ".\n\nInput formats (fractional bits per feature): ";
   for (std::size_t k = 0; k < qp.input_frac_bits.size(); ++k) o << (k ? " " : "") << int{qp.input_frac_bits[k]};
   o << "\n\n## Work per decision (multiply-accumulates)\n\n| Humans | Naive | Executed (hoisted) | Ratio |\n|---|---|---|---|\n";
   for (int n : {1, 5, qp.policy.max_humans}) {
@@ -286,13 +296,13 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
   j["policy"] = model::to_string(qp.kind);
   const Calibration& c = qp.calibration;
   j["calibration"] = {{"phase", sim::to_string(c.options.phase)}, {"first_case", c.options.first_case},
-                      {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"decisions", c.decisions},
+                      {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"input_headroom", c.options.input_headroom}, {"decisions", c.decisions},
                       {"actions", c.ranges.actions}, {"rows", c.ranges.rows}, {"input_max", c.ranges.input_max},
                       {"tensor_max", c.ranges.max_abs}};
   for (const LayerReport& r : qp.report) {
     j["layers"].push_back({{"name", r.name}, {"in", r.in}, {"out", r.out}, {"weight_type", r.weight_type},
                            {"weight_scale_min", r.weight_scale_min}, {"weight_scale_max", r.weight_scale_max},
-                           {"out_scale", r.out_scale}, {"out_format", r.out_format}, {"relu", r.relu},
+                           {"out_scale_min", r.out_scale_min}, {"out_scale_max", r.out_scale_max}, {"out_format", r.out_format}, {"relu", r.relu},
                            {"int32_accumulate", r.int32_accumulate}, {"accumulator_bound_log2", r.accumulator_bound_log2},
                            {"saturated_weights", r.saturated_weights}});
   }

@@ -10,7 +10,11 @@ namespace dsarl::codegen {
 void Ranges::merge(const Ranges& o) {
   if (input_max.size() < o.input_max.size()) input_max.resize(o.input_max.size(), 0.0);
   for (std::size_t k = 0; k < o.input_max.size(); ++k) input_max[k] = std::max(input_max[k], o.input_max[k]);
-  for (const auto& [name, v] : o.max_abs) max_abs[name] = std::max(max_abs[name], v);
+  for (const auto& [name, v] : o.max_abs) {
+    std::vector<double>& mine = max_abs[name];
+    if (mine.size() < v.size()) mine.resize(v.size(), 0.0);
+    for (std::size_t k = 0; k < v.size(); ++k) mine[k] = std::max(mine[k], v[k]);
+  }
   rows += o.rows;
   actions += o.actions;
 }
@@ -18,8 +22,9 @@ void Ranges::merge(const Ranges& o) {
 namespace {
 void record(Ranges* r, const std::string& name, const float* x, int n) {
   if (r == nullptr) return;
-  double& m = r->max_abs[name];
-  for (int k = 0; k < n; ++k) m = std::max(m, static_cast<double>(std::fabs(x[k])));
+  std::vector<double>& m = r->max_abs[name];
+  if (m.size() < static_cast<std::size_t>(n)) m.resize(static_cast<std::size_t>(n), 0.0);
+  for (int k = 0; k < n; ++k) m[static_cast<std::size_t>(k)] = std::max(m[static_cast<std::size_t>(k)], static_cast<double>(std::fabs(x[k])));
 }
 }  // namespace
 

@@ -111,17 +111,26 @@ struct Builder {
   const Calibration& cal;
   QuantizedPolicy& qp;
 
-  double activation_scale(const std::string& name) const {
+  // Per-channel activation scales: each channel's format covers headroom x
+  // its largest value seen, but no less than 1/8 of the tensor's largest,
+  // so a channel that calibration barely saw active still has range.
+  std::vector<double> activation_scale(const std::string& name) const {
     const auto it = cal.ranges.max_abs.find(name);
     if (it == cal.ranges.max_abs.end()) throw CodegenError("calibration has no range for '" + name + "'");
-    const double mx = it->second * cal.options.headroom;
-    return mx > 0.0 ? mx / 32767.0 : 1.0 / 32767.0;
+    double tensor_max = 0.0;
+    for (double v : it->second) tensor_max = std::max(tensor_max, v);
+    std::vector<double> s;
+    for (double v : it->second) {
+      const double mx = std::max(v, tensor_max / 8.0) * cal.options.headroom;
+      s.push_back(mx > 0.0 ? mx / 32767.0 : 1.0 / 32767.0);
+    }
+    return s;
   }
 
   // One layer: fold the input scales into the weights, per-channel weight
   // scales, bias in accumulator units, requantization to out_scale (or Q16.16).
-  QuantizedPolicy::Layer layer(const std::string& name, const std::vector<double>& in_scale, double out_scale,
-                               bool relu, bool out_q16) {
+  QuantizedPolicy::Layer layer(const std::string& name, const std::vector<double>& in_scale,
+                               const std::vector<double>& out_scale, bool relu, bool out_value) {
     const model::Tensor& w = m.tensors.at(name + ".weight");
     const model::Tensor& b = m.tensors.at(name + ".bias");
     const int out = w.shape[0];
@@ -139,8 +148,10 @@ struct Builder {
     rep.out = out;
     rep.weight_type = precision == Precision::kQ16 ? "int16" : "int8";
     rep.relu = relu;
-    rep.out_scale = out_q16 ? 1.0 / 65536.0 : out_scale;
-    rep.out_format = out_q16 ? "Q16.16" : "int16";
+    if (static_cast<int>(out_scale.size()) != out) throw CodegenError(name + ": calibration has " + std::to_string(out_scale.size()) + " channels, the layer " + std::to_string(out));
+    rep.out_scale_min = *std::min_element(out_scale.begin(), out_scale.end());
+    rep.out_scale_max = *std::max_element(out_scale.begin(), out_scale.end());
+    rep.out_format = out_value ? "Q8.24" : "int16";
     rep.weight_scale_min = std::numeric_limits<double>::infinity();
     double worst_bound = 0.0;
     for (int c = 0; c < out; ++c) {
@@ -150,7 +161,7 @@ struct Builder {
         if (!std::isfinite(v)) throw CodegenError(name + ".weight[" + std::to_string(c) + "][" + std::to_string(k) + "] is not finite");
         mx = std::max(mx, std::fabs(v));
       }
-      const double target = out_q16 ? 1.0 / 65536.0 : out_scale;
+      const double target = out_scale[static_cast<std::size_t>(c)];
       const double sw = mx > 0.0 ? mx / qmax : target;
       rep.weight_scale_min = std::min(rep.weight_scale_min, sw);
       rep.weight_scale_max = std::max(rep.weight_scale_max, sw);
@@ -182,30 +193,32 @@ struct Builder {
     rep.accumulator_bound_log2 = std::log2(std::max(worst_bound, 1.0));
     rep.int32_accumulate = precision == Precision::kQ8W16 && worst_bound < std::ldexp(1.0, 31);
     L.view = {in, out, nullptr, nullptr, nullptr, nullptr, static_cast<std::uint8_t>(relu ? 1 : 0),
-              static_cast<std::uint8_t>(out_q16 ? 1 : 0), static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0)};
+              static_cast<std::uint8_t>(out_value ? 1 : 0), static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0)};
     out_report().push_back(rep);
     return L;
   }
 
   std::vector<LayerReport>& out_report() { return qp.report; }
 
-  // An MLP whose input has per-column scales `in_scale`; returns its output scale.
-  double mlp(const std::string& name, std::size_t count, std::vector<double> in_scale, bool last_relu, bool value_head) {
+  // An MLP whose input has per-column scales `in_scale`; returns its output's
+  // per-channel scales.
+  std::vector<double> mlp(const std::string& name, std::size_t count, std::vector<double> in_scale, bool last_relu,
+                          bool value_head) {
     QuantizedPolicy::MlpTables t;
     t.name = name;
-    double s_out = 0.0;
     for (std::size_t k = 0; k < count; ++k) {
       const std::string lname = name + "." + std::to_string(2 * k);
       const bool last = k + 1 == count;
       const bool relu = !last || last_relu;
-      const bool q16out = last && value_head;
-      s_out = q16out ? 1.0 / 65536.0 : activation_scale(name + "." + std::to_string(k));
-      t.layers.push_back(layer(lname, in_scale, s_out, relu, q16out));
+      const bool value_out = last && value_head;
       const int width = m.tensors.at(lname + ".weight").shape[0];
-      in_scale.assign(static_cast<std::size_t>(width), s_out);
+      std::vector<double> s_out = value_out ? std::vector<double>(static_cast<std::size_t>(width), std::ldexp(1.0, -q::kValueFracBits))
+                                            : activation_scale(name + "." + std::to_string(k));
+      t.layers.push_back(layer(lname, in_scale, s_out, relu, value_out));
+      in_scale = s_out;
     }
     qp.mlps.push_back(std::move(t));
-    return s_out;
+    return in_scale;
   }
 };
 
@@ -227,6 +240,8 @@ void point_views(QuantizedPolicy& qp) {
   };
   q::Network& net = qp.policy.net;
   net.input_frac_bits = qp.input_frac_bits.data();
+  net.crowd_from_p = qp.crowd_from_p.data();
+  net.crowd_from_e = qp.crowd_from_e.empty() ? nullptr : qp.crowd_from_e.data();
   net.mlp1 = view("mlp1");
   net.mlp2 = view("mlp2");
   net.attention = view("attention");
@@ -276,23 +291,28 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   // still hold headroom x the largest value seen (0..16).
   const int dim = a.input_dim();
   for (int k = 0; k < dim; ++k) {
-    const double mx = cal.ranges.input_max[static_cast<std::size_t>(k)] * cal.options.headroom;
+    const double mx = cal.ranges.input_max[static_cast<std::size_t>(k)] * cal.options.input_headroom;
     int frac = 16;
     if (mx > 0.0) frac = std::clamp(static_cast<int>(std::floor(std::log2(32767.0 / mx))), 0, 16);
     qp->input_frac_bits.push_back(static_cast<std::int8_t>(frac));
     qp->input_scale.push_back(std::ldexp(1.0, -frac));
   }
 
-  const double s_e = b.mlp("mlp1", a.mlp1.size(), qp->input_scale, true, false);
-  const double s_p = b.mlp("mlp2", a.mlp2.size(), std::vector<double>(static_cast<std::size_t>(ed), s_e), false, false);
-  const int att_in = a.with_global_state ? 2 * ed : ed;
-  qp->alpha_scale = b.mlp("attention", a.attention.size(), std::vector<double>(static_cast<std::size_t>(att_in), s_e), false, false);
+  const std::vector<double> s_e = b.mlp("mlp1", a.mlp1.size(), qp->input_scale, true, false);
+  const std::vector<double> s_p = b.mlp("mlp2", a.mlp2.size(), s_e, false, false);
+  // [x_i, mean x]: the mean has its rows' per-channel formats.
+  auto twice = [](const std::vector<double>& v) {
+    std::vector<double> r = v;
+    r.insert(r.end(), v.begin(), v.end());
+    return r;
+  };
+  qp->alpha_scale = b.mlp("attention", a.attention.size(), a.with_global_state ? twice(s_e) : s_e, false, false)[0];
   if (a.kind == model::PolicyKind::kDsarl) {
-    qp->beta_scale = b.mlp("attention2", a.attention2.size(), std::vector<double>(static_cast<std::size_t>(2 * pd), s_p), false, false);
+    qp->beta_scale = b.mlp("attention2", a.attention2.size(), twice(s_p), false, false)[0];
   }
   qp->crowd_scale = b.activation_scale("crowd");
   std::vector<double> head_scale(qp->input_scale.begin(), qp->input_scale.begin() + kSelfDim);
-  head_scale.resize(static_cast<std::size_t>(kSelfDim + pd), qp->crowd_scale);
+  head_scale.insert(head_scale.end(), qp->crowd_scale.begin(), qp->crowd_scale.end());
   b.mlp("mlp3", a.mlp3.size(), head_scale, false, true);
 
   q::Policy& p = qp->policy;
@@ -308,8 +328,11 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   net.alpha_to_q16 = make_multiplier(qp->alpha_scale * 65536.0, "attention logits");
   net.beta_to_q16 = dsarl ? make_multiplier(qp->beta_scale * 65536.0, "attention2 logits") : q::Multiplier{0, 1};
   const double half = dsarl ? 0.5 : 1.0;  // k = (c + d) / 2
-  net.crowd_from_p = make_multiplier(s_p / 32768.0 * half / qp->crowd_scale, "crowd (c)");
-  net.crowd_from_e = dsarl ? make_multiplier(s_e / 32768.0 * half / qp->crowd_scale, "crowd (d)") : q::Multiplier{0, 1};
+  for (int k = 0; k < pd; ++k) {
+    const std::size_t c = static_cast<std::size_t>(k);
+    qp->crowd_from_p.push_back(make_multiplier(s_p[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (c) channel " + std::to_string(k)));
+    if (dsarl) qp->crowd_from_e.push_back(make_multiplier(s_e[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (d) channel " + std::to_string(k)));
+  }
 
   q::ActionTable& t = p.actions;
   t.count = m.actions.count();

@@ -13,12 +13,12 @@
 
 namespace dsarl::codegen {
 
-// Largest |value| seen per tensor. Keys: "input" (per feature, in
-// input_max), "mlp1.0" ... (layer outputs, CrowdNav's layer index k), "attention.2"
-// (the logits), "crowd" (c, or k for DSARL).
+// Largest |value| seen per tensor and channel. Keys: "mlp1.0" ... (outputs
+// of each MLP's k-th layer), "attention.2" (the logits), "crowd" (c, or k for
+// DSARL); the input features are in input_max.
 struct Ranges {
   std::vector<double> input_max;
-  std::map<std::string, double> max_abs;
+  std::map<std::string, std::vector<double>> max_abs;
   long long rows = 0;     // human rows seen
   long long actions = 0;  // candidate actions evaluated
   void merge(const Ranges& other);

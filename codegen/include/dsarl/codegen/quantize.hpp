@@ -27,7 +27,11 @@ struct CalibrationOptions {
   sim::Phase phase = sim::Phase::kTrain;  // the scenarios the model was trained on
   std::uint32_t first_case = 0;
   std::uint32_t episodes = 20;
-  double headroom = 1.25;  // activation format covers headroom x the largest value seen
+  // Formats cover headroom x the largest value seen. Activations get more:
+  // near-collision states, rare in calibration, drive some channels far
+  // beyond their usual range (1.25 saturated them: value errors of 0.02).
+  double headroom = 2.0;
+  double input_headroom = 1.25;  // input features (bounded by the scene)
 };
 
 struct Calibration {
@@ -47,8 +51,8 @@ struct LayerReport {
   int in = 0, out = 0;
   std::string weight_type;     // int16 | int8
   double weight_scale_min = 0, weight_scale_max = 0;  // per-channel scales (real per integer step)
-  double out_scale = 0;        // real per int16 step of the output (Q16.16 output: 2^-16)
-  std::string out_format;      // "int16" | "Q16.16"
+  double out_scale_min = 0, out_scale_max = 0;  // per-channel output scales (Q8.24 output: 2^-24)
+  std::string out_format;      // "int16" | "Q8.24"
   bool relu = false;
   bool int32_accumulate = false;
   double accumulator_bound_log2 = 0;  // log2 of max_c (sum |w| * 32767 + |bias|)
@@ -85,7 +89,9 @@ class QuantizedPolicy {
   std::vector<MlpTables> mlps;  // mlp1, mlp2, attention, [attention2], mlp3
   std::vector<Q16> speed_fraction, heading_cos, heading_sin;
   std::vector<double> input_scale;  // per input feature (2^-frac)
-  double crowd_scale = 0, alpha_scale = 0, beta_scale = 0;
+  std::vector<double> crowd_scale;  // per channel of c (SARL) / k (DSARL)
+  std::vector<q::Multiplier> crowd_from_p, crowd_from_e;
+  double alpha_scale = 0, beta_scale = 0;
 
   const MlpTables* find(const std::string& name) const;
 };

@@ -188,13 +188,15 @@ Q16 action_features(const Policy& p, const DecisionContext<kMaxHumans, kMapSize>
   return v.reward;
 }
 
-// value(a) = R(a) + discount * V(a); argmax with the first maximum winning.
+// value(a) = R(a) + discount * V(a) in Q8.24 (V in Q8.24, R and the
+// discount in Q16.16); argmax with the first maximum winning.
 template <int kMaxHumans, int kMapSize>
-void finish_decision(const Policy& p, const DecisionContext<kMaxHumans, kMapSize>& ctx, const Q16* rewards, const Q16* v,
-                     Decision& out) {
+void finish_decision(const Policy& p, const DecisionContext<kMaxHumans, kMapSize>& ctx, const Q16* rewards,
+                     const std::int32_t* v, Decision& out) {
   int best = 0;
   for (int a = 0; a < p.actions.count; ++a) {
-    out.values[a] = rewards[a] + ctx.discount * v[a];
+    const std::int64_t r = static_cast<std::int64_t>(rewards[a].raw) * (1 << (kValueFracBits - 16));
+    out.values[a] = saturate32(r + round_shift(static_cast<std::int64_t>(ctx.discount.raw) * v[a], 16));
     if (out.values[a] > out.values[best]) best = a;  // strict: the first maximum wins
   }
   out.value_count = p.actions.count;

@@ -15,6 +15,10 @@
 
 #include <cstdint>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 #include "dsarl/runtime/fixed_q16.hpp"
 #include "dsarl/runtime/qmath.hpp"
 
@@ -115,6 +119,92 @@ inline std::int64_t dot_int32(const std::int16_t* x, const std::int8_t* w, int c
   return acc;
 }
 
+// Four rows against one weight row: out[r] = x_r . w, the weight row read
+// once for all four. Portable version; the AVX2 one below gives the same
+// integers (each pair sum is exact in int32, see dot_pairs).
+template <class W, bool kInt32Accumulate>
+inline void dot4_portable(const std::int16_t* x0, const std::int16_t* x1, const std::int16_t* x2,
+                          const std::int16_t* x3, const W* w, int cols, std::int64_t* out) {
+  if constexpr (kInt32Accumulate) {
+    out[0] = dot_int32(x0, w, cols);
+    out[1] = dot_int32(x1, w, cols);
+    out[2] = dot_int32(x2, w, cols);
+    out[3] = dot_int32(x3, w, cols);
+  } else {
+    out[0] = dot_pairs(x0, w, cols);
+    out[1] = dot_pairs(x1, w, cols);
+    out[2] = dot_pairs(x2, w, cols);
+    out[3] = dot_pairs(x3, w, cols);
+  }
+}
+
+#if defined(__AVX2__)
+namespace avx2 {
+// 16 weights as int16 lanes (int8 weights sign-extended).
+inline __m256i load_weights(const std::int16_t* w) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w)); }
+inline __m256i load_weights(const std::int8_t* w) {
+  return _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w)));
+}
+// 8 exact int32 pair sums widened into 4 int64 lanes.
+inline __m256i add_pairs64(__m256i acc, __m256i pairs) {
+  acc = _mm256_add_epi64(acc, _mm256_cvtepi32_epi64(_mm256_castsi256_si128(pairs)));
+  return _mm256_add_epi64(acc, _mm256_cvtepi32_epi64(_mm256_extracti128_si256(pairs, 1)));
+}
+inline std::int64_t sum64(__m256i v) {
+  const __m128i s = _mm_add_epi64(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  return _mm_cvtsi128_si64(s) + _mm_extract_epi64(s, 1);
+}
+inline std::int64_t sum32(__m256i v) {
+  __m128i s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4e));
+  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xb1));
+  return _mm_cvtsi128_si32(s);
+}
+}  // namespace avx2
+#endif
+
+template <class W, bool kInt32Accumulate>
+inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int16_t* x2, const std::int16_t* x3,
+                 const W* w, int cols, std::int64_t* out) {
+#if defined(__AVX2__)
+  const int vec = cols & ~15;
+  __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;
+  for (int k = 0; k < vec; k += 16) {
+    const __m256i wv = avx2::load_weights(w + k);
+    const __m256i p0 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x0 + k)), wv);
+    const __m256i p1 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x1 + k)), wv);
+    const __m256i p2 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x2 + k)), wv);
+    const __m256i p3 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x3 + k)), wv);
+    if constexpr (kInt32Accumulate) {
+      a0 = _mm256_add_epi32(a0, p0);
+      a1 = _mm256_add_epi32(a1, p1);
+      a2 = _mm256_add_epi32(a2, p2);
+      a3 = _mm256_add_epi32(a3, p3);
+    } else {
+      a0 = avx2::add_pairs64(a0, p0);
+      a1 = avx2::add_pairs64(a1, p1);
+      a2 = avx2::add_pairs64(a2, p2);
+      a3 = avx2::add_pairs64(a3, p3);
+    }
+  }
+  std::int64_t tail[4];
+  dot4_portable<W, kInt32Accumulate>(x0 + vec, x1 + vec, x2 + vec, x3 + vec, w + vec, cols - vec, tail);
+  if constexpr (kInt32Accumulate) {
+    out[0] = avx2::sum32(a0) + tail[0];
+    out[1] = avx2::sum32(a1) + tail[1];
+    out[2] = avx2::sum32(a2) + tail[2];
+    out[3] = avx2::sum32(a3) + tail[3];
+  } else {
+    out[0] = avx2::sum64(a0) + tail[0];
+    out[1] = avx2::sum64(a1) + tail[1];
+    out[2] = avx2::sum64(a2) + tail[2];
+    out[3] = avx2::sum64(a3) + tail[3];
+  }
+#else
+  dot4_portable<W, kInt32Accumulate>(x0, x1, x2, x3, w, cols, out);
+#endif
+}
+
 // Several rows through one layer, four rows per pass over each weight row so
 // that a weight row loaded once serves four rows (several humans or several
 // candidate actions). y[r][o] = act(requantize(init_rows[r][o] + W[o][0..cols) . x[r])):
@@ -124,34 +214,31 @@ template <class W, bool kInt32Accumulate = false>
 void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                     const std::int64_t* const* init_rows, const Multiplier* rq, int out, bool relu,
                     std::int16_t* y, int y_stride) {
-  auto dot = [&](const std::int16_t* xr, const W* wr) -> std::int64_t {
-    if constexpr (kInt32Accumulate) {
-      return dot_int32(xr, wr, cols);
-    } else {
-      return dot_pairs(xr, wr, cols);
-    }
-  };
   auto store = [&](int r, int o, std::int64_t acc) {
     const std::int16_t v = requantize16(acc + init_rows[r][o], rq[o]);
     y[static_cast<std::int64_t>(r) * y_stride + o] = (relu && v < 0) ? std::int16_t{0} : v;
   };
   int r = 0;
+  std::int64_t acc[4];
   for (; r + 3 < rows; r += 4) {
     const std::int16_t* x0 = x + static_cast<std::int64_t>(r) * x_stride;
-    const std::int16_t* x1 = x0 + x_stride;
-    const std::int16_t* x2 = x1 + x_stride;
-    const std::int16_t* x3 = x2 + x_stride;
     for (int o = 0; o < out; ++o) {
-      const W* wr = w + static_cast<std::int64_t>(o) * w_stride;
-      store(r, o, dot(x0, wr));
-      store(r + 1, o, dot(x1, wr));
-      store(r + 2, o, dot(x2, wr));
-      store(r + 3, o, dot(x3, wr));
+      dot4<W, kInt32Accumulate>(x0, x0 + x_stride, x0 + 2 * x_stride, x0 + 3 * x_stride,
+                                w + static_cast<std::int64_t>(o) * w_stride, cols, acc);
+      store(r, o, acc[0]);
+      store(r + 1, o, acc[1]);
+      store(r + 2, o, acc[2]);
+      store(r + 3, o, acc[3]);
     }
   }
   for (; r < rows; ++r) {
+    // The last rows: the same dot product with the row repeated (results of
+    // the copies discarded), so tails run the same integer code.
     const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
-    for (int o = 0; o < out; ++o) store(r, o, dot(xr, w + static_cast<std::int64_t>(o) * w_stride));
+    for (int o = 0; o < out; ++o) {
+      dot4<W, kInt32Accumulate>(xr, xr, xr, xr, w + static_cast<std::int64_t>(o) * w_stride, cols, acc);
+      store(r, o, acc[0]);
+    }
   }
 }
 
@@ -160,10 +247,12 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
 template <class W>
 void dense_rows_accumulate_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                                const std::int64_t* bias, int out, std::int64_t* acc, int acc_stride) {
+  std::int64_t d[4];
   for (int r = 0; r < rows; ++r) {
     const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
     for (int o = 0; o < out; ++o) {
-      acc[static_cast<std::int64_t>(r) * acc_stride + o] = bias[o] + dot_pairs(xr, w + static_cast<std::int64_t>(o) * w_stride, cols);
+      dot4<W, false>(xr, xr, xr, xr, w + static_cast<std::int64_t>(o) * w_stride, cols, d);
+      acc[static_cast<std::int64_t>(r) * acc_stride + o] = bias[o] + d[0];
     }
   }
 }

@@ -38,7 +38,7 @@ struct HoistedWorkspace {
   std::int32_t weights[kMaxHumans];
   std::int64_t crowd_acc[kWidth], crowd_acc2[kWidth];
   Q16 rewards[kMaxDecisionActions];
-  Q16 v[kMaxDecisionActions];
+  std::int32_t v[kMaxDecisionActions];  // V per action, Q8.24
 };
 
 // rows x layer with per-row starting accumulators, dispatching on the weight type.
@@ -156,12 +156,12 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
       std::int16_t* head = ws.head_in[b];
       for (int k = 0; k < kSelfDim; ++k) head[k] = ws.x[b * n][k];
       for (int k = 0; k < pd; ++k) {
-        std::int64_t crowd = apply_multiplier(ws.crowd_acc[k], net.crowd_from_p);
-        if (net.kind == NetKind::kDsarl) crowd += apply_multiplier(ws.crowd_acc2[k], net.crowd_from_e);
+        std::int64_t crowd = apply_multiplier(ws.crowd_acc[k], net.crowd_from_p[k]);
+        if (net.kind == NetKind::kDsarl) crowd += apply_multiplier(ws.crowd_acc2[k], net.crowd_from_e[k]);
         head[kSelfDim + k] = saturate16(crowd);
       }
     }
-    // mlp3 over the block's rows; its last layer writes V in Q16.16.
+    // mlp3 over the block's rows; its last layer writes V in Q8.24.
     const DenseLayer& head_last = net.mlp3.layers[net.mlp3.count - 1];
     mlp_rows(net.mlp3, 0, net.mlp3.count - 1, &ws.head_in[0][0], kWidth + kSelfDim, block, ws.init, &ws.buf_a[0][0],
              &ws.buf_b[0][0], kWidth, &ws.head_out[0][0], kWidth);
@@ -169,7 +169,7 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
       const std::int16_t* xr = ws.head_out[b];
       const std::int64_t acc = head_last.bias[0] + ((head_last.w16 != nullptr) ? dot_pairs(xr, head_last.w16, head_last.in)
                                                                                : dot_pairs(xr, head_last.w8, head_last.in));
-      ws.v[a0 + b] = Q16::from_raw(requantize32(acc, head_last.requant[0]));
+      ws.v[a0 + b] = requantize32(acc, head_last.requant[0]);
     }
   }
   finish_decision(p, ws.ctx, ws.rewards, ws.v, out);

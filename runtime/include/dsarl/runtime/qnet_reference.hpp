@@ -13,24 +13,24 @@
 
 namespace dsarl::q {
 
-// One layer on one row (int16 output, or Q16.16 for the value head's last).
+// One layer on one row (int16 output, or Q8.24 for the value head's last).
 inline void layer_ref(const DenseLayer& L, const std::int16_t* x, std::int64_t* acc, std::int16_t* y,
-                      std::int32_t* y_q16) {
+                      std::int32_t* y_value) {
   for (int o = 0; o < L.out; ++o) acc[o] = L.bias[o];
   if (L.w16 != nullptr) {
     dense_accumulate_ref(x, L.in, L.w16, L.in, L.out, acc);
   } else {
     dense_accumulate_ref(x, L.in, L.w8, L.in, L.out, acc);
   }
-  if (L.output_q16) {
-    for (int o = 0; o < L.out; ++o) y_q16[o] = requantize32(acc[o], L.requant[o]);
+  if (L.output_value) {
+    for (int o = 0; o < L.out; ++o) y_value[o] = requantize32(acc[o], L.requant[o]);
   } else {
     requantize_ref(acc, L.requant, L.out, L.relu != 0, y);
   }
 }
 
 // An MLP on one row; returns the buffer holding the int16 output (a or b),
-// or writes the Q16.16 output of a value head to *value.
+// or writes the Q8.24 output of a value head to *value.
 inline const std::int16_t* mlp_ref(const Mlp& m, const std::int16_t* x, std::int16_t* a, std::int16_t* b,
                                    std::int64_t* acc, std::int32_t* value) {
   const std::int16_t* in = x;
@@ -57,12 +57,12 @@ struct ReferenceWorkspace {
   std::int64_t crowd_acc[kMaxLayerWidth];
   std::int64_t crowd_acc2[kMaxLayerWidth];
   Q16 rewards[kMaxDecisionActions];
-  Q16 v[kMaxDecisionActions];
+  std::int32_t v[kMaxDecisionActions];  // V per action, Q8.24
 };
 
 // V of one candidate action whose n input rows are in ws.x.
 template <int kMaxHumans>
-Q16 value_reference(const Network& net, int n, ReferenceWorkspace<kMaxHumans>& ws) {
+std::int32_t value_reference(const Network& net, int n, ReferenceWorkspace<kMaxHumans>& ws) {
   const int ed = net.mlp1.layers[net.mlp1.count - 1].out;
   const int pd = net.mlp2.layers[net.mlp2.count - 1].out;
   std::int32_t unused = 0;
@@ -96,13 +96,13 @@ Q16 value_reference(const Network& net, int n, ReferenceWorkspace<kMaxHumans>& w
   // folded into the two multipliers).
   for (int k = 0; k < kSelfDim; ++k) ws.concat[k] = ws.x[0][k];
   for (int k = 0; k < pd; ++k) {
-    std::int64_t crowd = apply_multiplier(ws.crowd_acc[k], net.crowd_from_p);
-    if (net.kind == NetKind::kDsarl) crowd += apply_multiplier(ws.crowd_acc2[k], net.crowd_from_e);
+    std::int64_t crowd = apply_multiplier(ws.crowd_acc[k], net.crowd_from_p[k]);
+    if (net.kind == NetKind::kDsarl) crowd += apply_multiplier(ws.crowd_acc2[k], net.crowd_from_e[k]);
     ws.concat[kSelfDim + k] = saturate16(crowd);
   }
   std::int32_t value = 0;
   mlp_ref(net.mlp3, ws.concat, ws.buf_a, ws.buf_b, ws.acc, &value);
-  return Q16::from_raw(value);
+  return value;
 }
 
 // decide() of the reference engine. `ws` is the caller's static workspace.

@@ -20,9 +20,15 @@ inline constexpr int kMaxInputDim = 13 + 16 * 16 * 3;
 inline constexpr int kMaxDecisionActions = 96;
 inline constexpr int kObservationCapacity = 32;  // humans an Observation can carry
 
+// V and the action values: int32 with kValueFracBits fractional bits (Q8.24,
+// range +-128, resolution 6e-8), finer than Q16.16 because neighbouring
+// actions' values can differ by less than 1e-5.
+inline constexpr int kValueFracBits = 24;
+
 // One dense layer: y = act(requantize(bias + W x)), W row-major [out][in].
 // Exactly one of w16 / w8 is set. The last layer of the value head writes
-// Q16.16 (output_q16) instead of int16.
+// V in Q8.24 (output_value) instead of int16. Activation formats are per
+// channel (folded into the next layer's weights).
 struct DenseLayer {
   std::int32_t in;
   std::int32_t out;
@@ -31,7 +37,7 @@ struct DenseLayer {
   const std::int64_t* bias;     // accumulator units
   const Multiplier* requant;    // per output channel
   std::uint8_t relu;
-  std::uint8_t output_q16;
+  std::uint8_t output_value;
   std::uint8_t int32_accumulate;  // int8 weights whose accumulator bound fits int32 (proven by the codegen)
 };
 
@@ -58,10 +64,10 @@ struct Network {
   std::int32_t input_dim;             // 13 (+ local map)
   const std::int8_t* input_frac_bits; // per input feature: its int16 format (Q.frac)
   Mlp mlp1, mlp2, attention, attention2, mlp3;
-  Multiplier alpha_to_q16;  // attention logit scale * 2^16
+  Multiplier alpha_to_q16;           // attention logit scale * 2^16
   Multiplier beta_to_q16;
-  Multiplier crowd_from_p;  // (Q15 weight x p) accumulator -> mlp3's crowd input
-  Multiplier crowd_from_e;  // DSARL: (Q15 weight x e) accumulator -> the same input
+  const Multiplier* crowd_from_p;    // per channel: (Q15 weight x p) accumulator -> mlp3's crowd input
+  const Multiplier* crowd_from_e;    // DSARL, per channel: (Q15 weight x e) accumulator -> the same input
 };
 
 // The action table in Q16.16: speed i = speed_fraction[i] * v_pref, heading k
@@ -121,7 +127,7 @@ struct Decision {
   std::int16_t humans_used;  // after the nearest-N rule
   Q16 vx, vy;                // commanded velocity (zero when action is -1)
   std::int32_t value_count;
-  Q16 values[kMaxDecisionActions];  // R + discount * V per action (kOk only)
+  std::int32_t values[kMaxDecisionActions];  // R + discount * V per action, Q8.24 (kOk only)
 };
 
 }  // namespace dsarl::q

@@ -1,0 +1,294 @@
+// The codegen and the fixed-point engines: generated kernels bit-exact with
+// the runtime's reference engine, the in-memory quantization equal to the
+// generated tables, agreement with the float policy, defined results for
+// bad observations, and clear errors for models the codegen cannot convert.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "dsarl/codegen/compare.hpp"
+#include "dsarl/codegen/fixed_engine.hpp"
+#include "dsarl/codegen/float_graph.hpp"
+#include "dsarl/codegen/quantize.hpp"
+#include "dsarl/model/random_init.hpp"
+#include "dsarl/model/value_net.hpp"
+#include "dsarl/model/value_policy.hpp"
+#include "dsarl/runtime/qnet_reference.hpp"
+#include "dsarl/sim/episode.hpp"
+#include "dsarl_invisible_q16.hpp"
+#include "dsarl_invisible_q8w16.hpp"
+#include "sarl_invisible_q16.hpp"
+
+namespace {
+
+using namespace dsarl;
+namespace gen_dsarl = dsarl_generated::dsarl_invisible_q16;
+namespace gen_dsarl8 = dsarl_generated::dsarl_invisible_q8w16;
+namespace gen_sarl = dsarl_generated::sarl_invisible_q16;
+
+// Observations recorded from test-case episodes of the float policy, with
+// the number of humans varied (0..5 by dropping, 14 by duplicating shifted
+// copies, which the kernel reduces to its nearest 10).
+std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case) {
+  const model::Model m = model::load_model(weights);
+  model::ValuePolicy policy(m, std::make_shared<model::FloatValueFunction>(m));
+  sim::CrowdWorld world(m.env);
+  std::vector<q::Observation> out;
+  std::mt19937 rng(first_case);
+  for (std::uint32_t c = first_case; out.size() < count; ++c) {
+    world.reset(sim::Phase::kTest, c % 500);
+    for (int t = 0; t < 200 && out.size() < count; ++t) {
+      std::vector<sim::ObservableState> humans = world.observation();
+      const int variant = static_cast<int>(rng() % 8);
+      if (variant < 6) {
+        humans.resize(std::min<std::size_t>(humans.size(), static_cast<std::size_t>(variant)));
+      } else if (variant == 6) {
+        const std::size_t n = humans.size();
+        for (std::size_t k = 0; humans.size() < 14; ++k) {
+          sim::ObservableState h = humans[k % n];
+          h.px += 0.37 * static_cast<double>(k + 1);
+          humans.push_back(h);
+        }
+      }
+      q::Observation obs{};
+      if (codegen::to_observation(world.robot(), humans, obs, nullptr)) out.push_back(obs);
+      const sim::StepResult r = world.step(policy.act(world));
+      if (r.done) break;
+    }
+  }
+  return out;
+}
+
+bool same_decision(const q::Decision& a, const q::Decision& b, std::string& why) {
+  if (a.status != b.status || a.action != b.action || a.humans_used != b.humans_used || a.vx.raw != b.vx.raw ||
+      a.vy.raw != b.vy.raw || a.value_count != b.value_count) {
+    why = "status/action/velocity differ: action " + std::to_string(a.action) + " vs " + std::to_string(b.action);
+    return false;
+  }
+  for (int k = 0; k < a.value_count; ++k) {
+    if (a.values[k] != b.values[k]) {
+      why = "value of action " + std::to_string(k) + ": " + std::to_string(a.values[k]) + " vs " + std::to_string(b.values[k]);
+      return false;
+    }
+  }
+  return true;
+}
+
+template <class Decide>
+void expect_bit_exact(Decide decide, const q::Policy& policy, const std::vector<q::Observation>& obs) {
+  static q::ReferenceWorkspace<16> ws;
+  int ok_decisions = 0;
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    q::Decision g{}, r{};
+    decide(obs[i], g);
+    q::decide_reference(policy, obs[i], r, ws);
+    std::string why;
+    ASSERT_TRUE(same_decision(g, r, why)) << "observation " << i << ": " << why;
+    ok_decisions += g.status == q::DecisionStatus::kOk;
+  }
+  // The test must exercise the network, not only the early exits.
+  EXPECT_GT(ok_decisions, static_cast<int>(obs.size() * 2 / 3));
+}
+
+// 10,000 recorded observations in four shards (ctest runs them in parallel).
+class GeneratedDsarlQ16 : public ::testing::TestWithParam<int> {};
+TEST_P(GeneratedDsarlQ16, BitExactWithTheReferenceEngine) {
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", 2500, static_cast<std::uint32_t>(GetParam()) * 60);
+  ASSERT_EQ(obs.size(), 2500u);
+  expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl::decide(o, d); }, gen_dsarl::policy(), obs);
+}
+INSTANTIATE_TEST_SUITE_P(Shards, GeneratedDsarlQ16, ::testing::Values(0, 1, 2, 3));
+
+TEST(GeneratedDsarlQ8w16, BitExactWithTheReferenceEngine) {
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", 1000, 300);
+  expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl8::decide(o, d); }, gen_dsarl8::policy(), obs);
+}
+
+TEST(GeneratedSarlQ16, BitExactWithTheReferenceEngine) {
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/sarl_invisible.json", 1000, 400);
+  expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_sarl::decide(o, d); }, gen_sarl::policy(), obs);
+}
+
+// What `dsarl eval --engine q16` runs: the same calibration in memory gives
+// the generated file's tables, so the same decisions.
+TEST(InMemoryEngine, EqualsTheGeneratedKernel) {
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  codegen::CalibrationOptions co;
+  co.episodes = DSARL_GENERATED_CALIBRATION_EPISODES;
+  auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, gen_dsarl::kMaxHumans);
+  auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", 150, 7);
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    q::Decision g{}, e{};
+    gen_dsarl::decide(obs[i], g);
+    engine->decide(obs[i], e);
+    std::string why;
+    ASSERT_TRUE(same_decision(g, e, why)) << "observation " << i << ": " << why;
+  }
+}
+
+TEST(InMemoryEngine, FollowsTheFloatPolicy) {
+  // A short version of `dsarl compare` (the README has the 500-case figures).
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  codegen::CalibrationOptions co;
+  co.episodes = 5;
+  std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+  codegen::CompareOptions opt;
+  opt.count = 4;
+  const auto r = codegen::compare_engines(m, engines, opt);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_GT(r[0].decisions, 100);
+  EXPECT_EQ(r[0].status_mismatch, 0);
+  EXPECT_GE(r[0].agreement(), 0.97);
+  EXPECT_LE(r[0].max_value_error, 0.01);
+}
+
+// ---------------------------------------------------------------- edge cases
+
+q::Observation scene(int humans) {
+  q::Observation o{};
+  o.robot = {Q16::from_double(0.0), Q16::from_double(-4.0), Q16(0), Q16(0), Q16::from_double(0.3),
+             Q16::from_double(0.0), Q16::from_double(4.0), Q16(1), Q16(0)};
+  o.human_count = humans;
+  for (int i = 0; i < humans; ++i) {
+    o.humans[i] = {Q16::from_double(-2.0 + 0.9 * i), Q16::from_double(0.5 * (i % 3)), Q16::from_double(0.3),
+                   Q16::from_double(-0.2), Q16::from_double(0.3)};
+  }
+  return o;
+}
+
+TEST(FixedDecision, NoHumansTakesTheActionEndingClosestToTheGoal) {
+  q::Decision d{};
+  gen_dsarl::decide(scene(0), d);
+  EXPECT_EQ(d.status, q::DecisionStatus::kNoHumans);
+  // Goal straight ahead (+y): heading 4 of 16 (pi/2) at full speed, the last
+  // speed of that heading.
+  EXPECT_EQ(d.action, 4 * 5 + 4);
+  EXPECT_NEAR(d.vy.to_double(), 1.0, 1e-4);
+  EXPECT_NEAR(d.vx.to_double(), 0.0, 1e-4);
+}
+
+TEST(FixedDecision, AtGoalStops) {
+  q::Observation o = scene(3);
+  o.robot.py = Q16::from_double(3.9);
+  q::Decision d{};
+  gen_dsarl::decide(o, d);
+  EXPECT_EQ(d.status, q::DecisionStatus::kAtGoal);
+  EXPECT_EQ(d.action, -1);
+  EXPECT_EQ(d.vx.raw, 0);
+  EXPECT_EQ(d.vy.raw, 0);
+}
+
+TEST(FixedDecision, OutOfRangeFieldsAndCountsAreRefusedWithoutMotion) {
+  for (int field = 0; field < 6; ++field) {
+    q::Observation o = scene(3);
+    switch (field) {
+      case 0: o.robot.px = Q16::from_double(51.0); break;
+      case 1: o.robot.v_pref = Q16(0); break;
+      case 2: o.humans[1].vx = Q16::from_double(-11.0); break;
+      case 3: o.humans[2].radius = Q16::from_double(-0.1); break;
+      case 4: o.human_count = -1; break;
+      case 5: o.human_count = q::kObservationCapacity + 1; break;
+    }
+    q::Decision d{};
+    d.action = 7;
+    gen_dsarl::decide(o, d);
+    EXPECT_EQ(d.status, q::DecisionStatus::kInvalidObservation) << "field " << field;
+    EXPECT_EQ(d.action, -1);
+    EXPECT_EQ(d.vx.raw, 0);
+    EXPECT_EQ(d.vy.raw, 0);
+    EXPECT_EQ(d.value_count, 0);
+  }
+}
+
+TEST(FixedDecision, HostConversionRejectsNaNAndInfinity) {
+  sim::FullState r;
+  r.px = 0; r.py = -4; r.gx = 0; r.gy = 4; r.radius = 0.3; r.v_pref = 1;
+  std::vector<sim::ObservableState> humans(2);
+  humans[1].px = std::numeric_limits<double>::quiet_NaN();
+  q::Observation o{};
+  std::string why;
+  EXPECT_FALSE(codegen::to_observation(r, humans, o, &why));
+  EXPECT_NE(why.find("human px"), std::string::npos) << why;
+  humans[1].px = 0;
+  r.vy = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(codegen::to_observation(r, humans, o, &why));
+  EXPECT_NE(why.find("robot vy"), std::string::npos) << why;
+}
+
+TEST(FixedDecision, MoreHumansThanTheKernelHoldsUsesTheNearest) {
+  q::Observation many = scene(14);
+  q::Decision d_many{};
+  gen_dsarl::decide(many, d_many);
+  ASSERT_EQ(d_many.status, q::DecisionStatus::kOk);
+  EXPECT_EQ(d_many.humans_used, gen_dsarl::kMaxHumans);
+  // The same decision as an observation holding only the nearest ten.
+  std::vector<std::pair<double, int>> by_distance;
+  for (int i = 0; i < 14; ++i) {
+    const double dx = many.humans[i].px.to_double() - many.robot.px.to_double();
+    const double dy = many.humans[i].py.to_double() - many.robot.py.to_double();
+    by_distance.push_back({dx * dx + dy * dy, i});
+  }
+  std::stable_sort(by_distance.begin(), by_distance.end());
+  std::vector<int> keep;
+  for (int k = 0; k < gen_dsarl::kMaxHumans; ++k) keep.push_back(by_distance[static_cast<std::size_t>(k)].second);
+  std::sort(keep.begin(), keep.end());
+  q::Observation nearest = many;
+  nearest.human_count = gen_dsarl::kMaxHumans;
+  for (std::size_t k = 0; k < keep.size(); ++k) nearest.humans[k] = many.humans[keep[k]];
+  q::Decision d_nearest{};
+  gen_dsarl::decide(nearest, d_nearest);
+  std::string why;
+  EXPECT_TRUE(same_decision(d_many, d_nearest, why)) << why;
+}
+
+// ---------------------------------------------------------------- codegen errors
+
+TEST(Codegen, UnsupportedArchitecturesAreNamed) {
+  const model::Model cadrl = model::random_model(model::default_architecture(model::PolicyKind::kCadrl), ActionSpaceSpec{},
+                                                 sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 1);
+  try {
+    codegen::FloatGraph g(cadrl);
+    FAIL() << "expected a CodegenError";
+  } catch (const codegen::CodegenError& e) {
+    EXPECT_NE(std::string(e.what()).find("cadrl"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Codegen, NonFiniteWeightsAreNamedByLayer) {
+  model::Model m = model::random_model(model::default_architecture(model::PolicyKind::kSarl), ActionSpaceSpec{},
+                                       sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 2);
+  codegen::CalibrationOptions co;
+  co.episodes = 1;
+  const codegen::Calibration cal = codegen::calibrate(m, co);
+  m.tensors.at("mlp2.2.weight").data[7] = std::numeric_limits<float>::infinity();
+  try {
+    codegen::quantize(m, codegen::Precision::kQ16, cal, 5);
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {  // the model's own validation or the codegen's
+    EXPECT_NE(std::string(e.what()).find("mlp2.2.weight"), std::string::npos) << e.what();
+  }
+}
+
+TEST(FloatGraph, EqualsTheFloatReferenceNetwork) {
+  for (auto kind : {model::PolicyKind::kSarl, model::PolicyKind::kDsarl}) {
+    const model::Model m = model::random_model(model::default_architecture(kind), ActionSpaceSpec{}, sim::WorldConfig{},
+                                               model::LookaheadMode::kConstantVelocity, 3);
+    codegen::FloatGraph g(m);
+    model::ValueNetwork net(m);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+    for (int n = 1; n <= 6; ++n) {
+      std::vector<float> rows(static_cast<std::size_t>(n) * m.arch.input_dim());
+      for (float& v : rows) v = u(rng);
+      float v_net = 0.0f;
+      net.values(rows.data(), 1, n, &v_net);
+      EXPECT_NEAR(g.value(rows.data(), n, nullptr), v_net, 1e-5) << model::to_string(kind) << " with " << n << " humans";
+    }
+  }
+}
+
+}  // namespace
