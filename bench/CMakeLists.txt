@@ -17,3 +17,10 @@ if(Torch_FOUND)
 endif()
 dsarl_warnings(dsarl_bench_decide)
 add_test(NAME bench_decide_smoke COMMAND dsarl_bench_decide --benchmark_min_time=0.001)
+
+if(Torch_FOUND)
+  # Training throughput: seconds per IL epoch and per RL episode.
+  add_executable(dsarl_bench_train train_bench.cpp)
+  target_link_libraries(dsarl_bench_train PRIVATE dsarl_trainer benchmark::benchmark)
+  dsarl_warnings(dsarl_bench_train)
+endif()

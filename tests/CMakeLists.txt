@@ -20,7 +20,7 @@ gtest_discover_tests(dsarl_unit_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 
 add_executable(dsarl_cli_tests integration/cli_test.cpp)
 target_link_libraries(dsarl_cli_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_CLI="$<TARGET_FILE:dsarl>"
-  DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data" DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights")
 add_dependencies(dsarl_cli_tests dsarl)
 if(Torch_FOUND)
   target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_HAVE_TORCH=1)

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -199,3 +200,76 @@ TEST(CliTrain, BadScheduleIsAUsageError) {
   expect_usage_error("train", "--out");
 }
 #endif
+
+namespace {
+
+std::string weights_file(const std::string& name) { return std::string(DSARL_WEIGHTS_DIR) + "/" + name; }
+
+std::size_t files_in(const std::filesystem::path& dir) {
+  if (!std::filesystem::exists(dir)) return 0;
+  std::size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    (void)e;
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
+TEST(CliCodegen, WritesKernelAndReport) {
+  const auto dir = temp_dir() / "gen_ok";
+  const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+                       " --precision q8w16 --name my_sarl --calibration-episodes 2 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("MACs per decision"), std::string::npos) << r.output;
+  for (const char* f : {"my_sarl.hpp", "my_sarl.cpp", "my_sarl_report.md", "my_sarl_report.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  }
+  std::ifstream src(dir / "my_sarl.cpp");
+  std::stringstream ss;
+  ss << src.rdbuf();
+  EXPECT_NE(ss.str().find("void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision)"),
+            std::string::npos);
+  EXPECT_NE(ss.str().find("const std::int8_t kMlp1_0_weight"), std::string::npos);  // q8w16: int8 weights in flash
+}
+
+TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {
+  std::ifstream in(weights_file("dsarl_invisible.json"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  struct Case {
+    std::string name, content, mention;
+  };
+  std::string wrong_shape = text;
+  const std::size_t at = wrong_shape.find("\"mlp3.0.weight\"");
+  ASSERT_NE(at, std::string::npos);
+  const std::size_t shape = wrong_shape.find("\"shape\"", at);
+  const std::size_t open = wrong_shape.find('[', shape);
+  wrong_shape.replace(open, wrong_shape.find(']', open) - open + 1, "[150, 105]");
+  const Case cases[] = {
+      {"truncated.json", text.substr(0, text.size() / 2), "truncated.json"},
+      {"wrong_shape.json", wrong_shape, "mlp3.0.weight"},
+      {"not_json.json", "this is not json", "not_json.json"},
+  };
+  for (const Case& c : cases) {
+    const auto file = temp_dir() / c.name;
+    std::ofstream(file) << c.content;
+    const auto dir = temp_dir() / ("gen_" + c.name);
+    const CliRun r = run("codegen " + file.string() + " --out " + dir.string() + " --quiet");
+    EXPECT_EQ(r.code, 2) << c.name << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.mention), std::string::npos) << c.name << " should mention " << c.mention << ":\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one line:\n" << r.output;
+    EXPECT_EQ(files_in(dir), 0u) << c.name;
+  }
+  expect_usage_error("codegen " + weights_file("dsarl_invisible.json") + " --out " + (temp_dir() / "x").string() +
+                         " --precision q4",
+                     "--precision");
+}
+
+TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
+  expect_usage_error("eval --policy orca --engine q16 --cases 1", "--engine");
+  expect_usage_error("eval --policy " + weights_file("sarl_invisible.json") + " --engine q16 --lookahead oracle --cases 1",
+                     "constant velocity");
+}

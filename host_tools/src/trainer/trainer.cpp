@@ -253,6 +253,8 @@ class Trainer {
     r.wall_seconds = model_.provenance.wall_seconds;
     r.first_il_loss = first_il_loss_;
     r.last_il_loss = last_il_loss_;
+    r.il_epoch_seconds = il_epoch_seconds_;
+    r.rl_episode_seconds = rl_timed_ > 0 ? rl_time_ / static_cast<double>(rl_timed_) : 0.0;
     return r;
   }
 
@@ -363,8 +365,10 @@ class Trainer {
     }
     progress.finish();
     tools::ProgressLine epochs("train " + std::string(model::to_string(o_.policy)) + " IL epochs", static_cast<unsigned>(s_.il_epochs), o_.progress);
+    const double epochs_start = elapsed();
     for (int e = 0; e < s_.il_epochs; ++e) {
       const double loss = optimize_epoch(s_.il_learning_rate);
+      il_epoch_seconds_ = (elapsed() - epochs_start) / (e + 1);
       if (e == 0) first_il_loss_ = loss;
       last_il_loss_ = loss;
       char extra[64];
@@ -416,6 +420,7 @@ class Trainer {
                              : s_.epsilon_end;
       if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) history_.push_back(validate_now());
       policy.set_exploration(true, eps);
+      const double episode_start = elapsed();
       // Train cases continue after the IL ones (CrowdNav's shared counter).
       const Episode ep = run_episode(policy, sim::Phase::kTrain,
                                      static_cast<std::uint32_t>(s_.il_episodes + rl_episode_), true, &policy);
@@ -436,6 +441,8 @@ class Trainer {
       const double loss = optimize_batches(s_.train_batches, s_.rl_learning_rate);
       acting_->sync(net_);
       ++rl_episode_;
+      rl_time_ += elapsed() - episode_start;
+      ++rl_timed_;
       if (rl_episode_ % s_.target_update_interval == 0) {
         target_.copy_from(net_);
         target_value_->sync(target_);
@@ -554,6 +561,9 @@ class Trainer {
   bool il_done_ = false;
   int rl_episode_ = 0;
   double wall_before_ = 0.0;
+  double il_epoch_seconds_ = 0.0;
+  double rl_time_ = 0.0;
+  long long rl_timed_ = 0;
   double first_il_loss_ = 0.0, last_il_loss_ = 0.0;
   json history_ = json::array();
   std::vector<int> recent_;

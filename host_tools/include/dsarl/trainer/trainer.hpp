@@ -66,6 +66,11 @@ struct TrainResult {
   int rl_episodes_done = 0;
   double wall_seconds = 0.0;  // over all invocations
   double first_il_loss = 0.0, last_il_loss = 0.0;  // mean loss of the first and last IL epochs
+  // Throughput of this invocation (wall clock): one IL epoch over the
+  // demonstrations, and one RL episode including its optimisation batches
+  // (validation and checkpoints excluded). 0 when the stage did not run.
+  double il_epoch_seconds = 0.0;
+  double rl_episode_seconds = 0.0;
 };
 
 // Throws sim::ConfigError on a bad configuration.
