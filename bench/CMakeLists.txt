@@ -8,8 +8,11 @@ add_test(NAME bench_world_smoke COMMAND dsarl_bench_world --benchmark_min_time=0
 # Decision latency: generated kernel vs reference fixed point vs float vs libtorch.
 dsarl_generated_kernel(dsarl_bench_kernel_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
   PRECISION q16 NAME dsarl_invisible_q16)
+dsarl_generated_kernel(dsarl_bench_kernel_q8w16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION q8w16 NAME dsarl_invisible_q8w16)
 add_executable(dsarl_bench_decide decide_bench.cpp)
-target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kernel_q16 benchmark::benchmark)
+target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kernel_q16 dsarl_bench_kernel_q8w16
+  benchmark::benchmark)
 target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_BENCH_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json")
 if(Torch_FOUND)
   target_link_libraries(dsarl_bench_decide PRIVATE dsarl_trainer)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "dsarl/model/value_policy.hpp"
+#include "dsarl/runtime/fixed_lookahead.hpp"
 #include "dsarl/sim/episode.hpp"
 
 namespace dsarl::codegen {
@@ -38,11 +39,25 @@ class ComparingPolicy final : public sim::RobotPolicy {
         continue;
       }
       if (decision_.action == float_.last_action()) ++a.same_action;
+      // The fixed engine's reward estimates, from the runtime's own code.
+      q::Decision scratch{};
+      const bool prepared = q::begin_decision(engines_[e].second->policy(), obs_, scratch, *ctx_);
+      const std::vector<double>& fr = float_.action_rewards();
       for (std::size_t k = 0; k < fv.size(); ++k) {
-        const double err = std::fabs(std::ldexp(decision_.values[k], -q::kValueFracBits) - static_cast<double>(fv[k]));
+        const double fixed_value = std::ldexp(decision_.values[k], -q::kValueFracBits);
+        const double err = std::fabs(fixed_value - static_cast<double>(fv[k]));
         a.max_value_error = std::max(a.max_value_error, err);
         sums_[e] += err;
         ++counts_[e];
+        ++a.actions;
+        if (prepared && k < fr.size()) {
+          const double fixed_reward = q::action_features(engines_[e].second->policy(), *ctx_, static_cast<int>(k), rows_, 14).to_double();
+          if (std::fabs(fixed_reward - fr[k]) > 0.01) {
+            ++a.reward_mismatches;
+          } else {
+            a.max_network_error = std::max(a.max_network_error, std::fabs((fixed_value - fixed_reward) - (static_cast<double>(fv[k]) - fr[k])));
+          }
+        }
       }
     }
     return v;
@@ -61,6 +76,8 @@ class ComparingPolicy final : public sim::RobotPolicy {
   std::vector<long long> counts_;
   q::Observation obs_{};
   q::Decision decision_{};
+  std::unique_ptr<q::DecisionContext<q::kObservationCapacity>> ctx_ = std::make_unique<q::DecisionContext<q::kObservationCapacity>>();
+  std::int16_t rows_[q::kObservationCapacity * 14] = {};
 };
 
 }  // namespace

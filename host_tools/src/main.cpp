@@ -536,14 +536,17 @@ int main(int argc, char** argv) {
           m, engines, cmp, [&](std::uint32_t d, std::uint32_t t) { print_progress("compare", d, t, cmp_quiet); });
       std::printf("%s: %s cases %u..%u, float policy's decisions (constant-velocity lookahead)\n", cmp_weights.c_str(),
                   dsarl::sim::to_string(cmp.phase), cmp.first, cmp.first + cmp.count - 1);
-      std::printf("| Engine | Decisions | Same action | Max abs value error | Mean abs value error | Not ok |\n|---|---|---|---|---|---|\n");
+      std::printf("| Engine | Decisions | Same action | Max abs value error | Mean abs value error | Max abs error of discount*V | Reward estimates differing | Not ok |\n|---|---|---|---|---|---|---|---|\n");
       nlohmann::json j = nlohmann::json::array();
       for (const auto& r : results) {
-        std::printf("| %s | %lld | %.4f | %.5f | %.6f | %lld |\n", r.engine.c_str(), r.decisions, r.agreement(),
-                    r.max_value_error, r.mean_value_error, r.status_mismatch);
+        std::printf("| %s | %lld | %.4f | %.5f | %.6f | %.5f | %lld of %lld | %lld |\n", r.engine.c_str(), r.decisions,
+                    r.agreement(), r.max_value_error, r.mean_value_error, r.max_network_error, r.reward_mismatches,
+                    r.actions, r.status_mismatch);
         j.push_back({{"engine", r.engine}, {"decisions", r.decisions}, {"same_action", r.same_action},
                      {"agreement", r.agreement()}, {"max_value_error", r.max_value_error},
-                     {"mean_value_error", r.mean_value_error}, {"status_mismatch", r.status_mismatch}});
+                     {"mean_value_error", r.mean_value_error}, {"max_network_error", r.max_network_error},
+                     {"reward_mismatches", r.reward_mismatches}, {"actions", r.actions},
+                     {"status_mismatch", r.status_mismatch}});
       }
       if (!cmp_json.empty()) {
         write_json_file(cmp_json, j);

@@ -25,7 +25,13 @@ struct EngineAgreement {
   long long same_action = 0;
   double max_value_error = 0.0;   // max over decisions and actions of |value_fixed - value_float|
   double mean_value_error = 0.0;  // mean over decisions and actions
+  // The same without the reward estimate: |discount * V| fixed vs float. The
+  // reward is a step function (goal +1, collision -0.25); where the two
+  // estimates land on different sides of a threshold the value jumps.
+  double max_network_error = 0.0;
+  long long reward_mismatches = 0;  // actions whose reward estimates differ by more than 0.01
   long long status_mismatch = 0;  // fixed engine did not return kOk where float valued actions
+  long long actions = 0;          // (decision, action) pairs compared
   double agreement() const { return decisions > 0 ? static_cast<double>(same_action) / static_cast<double>(decisions) : 0.0; }
 };
 

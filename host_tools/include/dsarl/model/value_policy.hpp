@@ -52,6 +52,8 @@ class ValuePolicy final : public sim::RobotPolicy {
   int last_state_humans() const { return last_humans_; }
   // Per-action values of the last greedy decision (empty after a random one).
   const std::vector<float>& action_values() const { return action_values_; }
+  // The reward estimate R(j, a) of each action of the last greedy decision.
+  const std::vector<double>& action_rewards() const { return rewards_; }
   int last_action() const { return last_action_; }
 
  private:

@@ -7,8 +7,7 @@
 //
 // One rounding rule everywhere (from_double, *, /, the rescaling at the end of
 // sqrt, atan2, sin, cos, exp): round to nearest, ties toward +infinity
-// ("add half, then floor"; floor is written out so that no right shift of a
-// negative number is relied on).
+// ("add half, then floor"; qmath.hpp's round_shift, the project's one rule).
 // Every operation saturates to [min(), max()] instead of wrapping; no
 // operation has undefined behaviour for any input.
 //

@@ -205,6 +205,36 @@ inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int1
 #endif
 }
 
+// One row against one weight row, same integers as dot4.
+template <class W, bool kInt32Accumulate>
+inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
+#if defined(__AVX2__)
+  const int vec = cols & ~15;
+  __m256i a = _mm256_setzero_si256();
+  for (int k = 0; k < vec; k += 16) {
+    const __m256i p = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + k)), avx2::load_weights(w + k));
+    if constexpr (kInt32Accumulate) {
+      a = _mm256_add_epi32(a, p);
+    } else {
+      a = avx2::add_pairs64(a, p);
+    }
+  }
+  std::int64_t tail[4];
+  dot4_portable<W, kInt32Accumulate>(x + vec, x + vec, x + vec, x + vec, w + vec, cols - vec, tail);
+  if constexpr (kInt32Accumulate) {
+    return avx2::sum32(a) + tail[0];
+  } else {
+    return avx2::sum64(a) + tail[0];
+  }
+#else
+  if constexpr (kInt32Accumulate) {
+    return dot_int32(x, w, cols);
+  } else {
+    return dot_pairs(x, w, cols);
+  }
+#endif
+}
+
 // Several rows through one layer, four rows per pass over each weight row so
 // that a weight row loaded once serves four rows (several humans or several
 // candidate actions). y[r][o] = act(requantize(init_rows[r][o] + W[o][0..cols) . x[r])):
@@ -232,13 +262,8 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
     }
   }
   for (; r < rows; ++r) {
-    // The last rows: the same dot product with the row repeated (results of
-    // the copies discarded), so tails run the same integer code.
     const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
-    for (int o = 0; o < out; ++o) {
-      dot4<W, kInt32Accumulate>(xr, xr, xr, xr, w + static_cast<std::int64_t>(o) * w_stride, cols, acc);
-      store(r, o, acc[0]);
-    }
+    for (int o = 0; o < out; ++o) store(r, o, dot1<W, kInt32Accumulate>(xr, w + static_cast<std::int64_t>(o) * w_stride, cols));
   }
 }
 
@@ -247,12 +272,10 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
 template <class W>
 void dense_rows_accumulate_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                                const std::int64_t* bias, int out, std::int64_t* acc, int acc_stride) {
-  std::int64_t d[4];
   for (int r = 0; r < rows; ++r) {
     const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
     for (int o = 0; o < out; ++o) {
-      dot4<W, false>(xr, xr, xr, xr, w + static_cast<std::int64_t>(o) * w_stride, cols, d);
-      acc[static_cast<std::int64_t>(r) * acc_stride + o] = bias[o] + d[0];
+      acc[static_cast<std::int64_t>(r) * acc_stride + o] = bias[o] + dot1<W, false>(xr, w + static_cast<std::int64_t>(o) * w_stride, cols);
     }
   }
 }

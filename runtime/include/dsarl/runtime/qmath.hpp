@@ -29,9 +29,12 @@ constexpr std::int32_t saturate32(std::int64_t x) {
   return static_cast<std::int32_t>(x > INT32_MAX ? INT32_MAX : (x < INT32_MIN ? INT32_MIN : x));
 }
 
-// floor(v / 2^s) for either sign of v (0 <= s <= 62), written out so that no
-// right shift of a negative number is relied on.
-constexpr std::int64_t floor_shift(std::int64_t v, int s) { return v >= 0 ? (v >> s) : -((-(v + 1)) >> s) - 1; }
+// floor(v / 2^s) for either sign of v (0 <= s <= 62): an arithmetic right
+// shift. C++20 defines >> on negative values so; GCC and Clang (host and
+// arm-none-eabi) document it for C++17 too, and this check refuses any
+// compiler that differs.
+static_assert((std::int64_t{-5} >> 1) == -3 && (std::int64_t{-1} >> 40) == -1, "arithmetic right shift required");
+constexpr std::int64_t floor_shift(std::int64_t v, int s) { return v >> s; }
 
 // Round half up: floor((x + 2^(s-1)) / 2^s), for 1 <= s <= 62 and |x| < 2^62.
 constexpr std::int64_t round_shift(std::int64_t x, int s) { return floor_shift(x + (std::int64_t{1} << (s - 1)), s); }
