@@ -292,3 +292,48 @@ TEST(FloatGraph, EqualsTheFloatReferenceNetwork) {
 }
 
 }  // namespace
+
+namespace {
+
+// Reference vs hoisted engine over in-memory tables of `m`.
+void expect_engines_agree(const model::Model& m, int observations) {
+  codegen::CalibrationOptions co;
+  co.episodes = 2;
+  auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10);
+  auto reference = codegen::make_engine(tables, codegen::EngineKind::kReference);
+  auto hoisted = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
+  sim::CrowdWorld world(m.env);
+  model::ValuePolicy policy(m, std::make_shared<model::FloatValueFunction>(m));
+  int seen = 0;
+  for (std::uint32_t c = 0; seen < observations; ++c) {
+    world.reset(sim::Phase::kTest, c);
+    for (int t = 0; t < 40 && seen < observations; ++t, ++seen) {
+      q::Observation o{};
+      ASSERT_TRUE(codegen::to_observation(world.robot(), world.observation(), o, nullptr));
+      q::Decision a{}, b{};
+      reference->decide(o, a);
+      hoisted->decide(o, b);
+      ASSERT_EQ(a.status, q::DecisionStatus::kOk);
+      ASSERT_EQ(a.value_count, m.actions.count());
+      std::string why;
+      ASSERT_TRUE(same_decision(a, b, why)) << why;
+      if (world.step(policy.act(world)).done) break;
+    }
+  }
+}
+
+}  // namespace
+
+// CrowdNav's plain SARL (no local map, 81 actions with the stop action first),
+// as `dsarl import-crowdnav --policy sarl` produces, and SARL without the
+// global state in the attention input.
+TEST(InMemoryEngine, PlainSarlWithStopActionIsBitExactAcrossEngines) {
+  model::Model m = model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
+                                       sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
+  ASSERT_EQ(m.arch.input_dim(), 13);
+  expect_engines_agree(m, 40);
+  model::Architecture no_global = model::default_architecture(model::PolicyKind::kSarl, true);
+  no_global.with_global_state = false;
+  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 12);
+  expect_engines_agree(m, 40);
+}
