@@ -75,6 +75,7 @@ Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
   auto recorder = std::make_shared<RecordingValueFunction>(m, c.ranges);
   model::ValuePolicy policy(m, recorder);
   policy.set_lookahead(model::LookaheadMode::kConstantVelocity);
+  if (options.exploration > 0.0) policy.set_exploration(true, options.exploration);
   CountingPolicy counting(policy);
   sim::CrowdWorld world(m.env);
   sim::EpisodeOptions eo;

@@ -232,6 +232,9 @@ int main(int argc, char** argv) {
   eval->add_option("--calibration-episodes", eval_cal.episodes, "fixed-point engines: training episodes to calibrate on")
       ->check(CLI::Range(1u, 10000u))
       ->capture_default_str();
+  eval->add_option("--headroom", eval_cal.headroom, "fixed-point engines: activation formats cover this multiple of the largest value seen")
+      ->check(CLI::Range(1.0, 16.0))
+      ->capture_default_str();
 
   // sim
   CLI::App* simc = app.add_subcommand("sim", "run one case, write its trajectory (CSV) and a figure (SVG)");
@@ -297,6 +300,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   comparec->add_option("--calibration-episodes", cmp.calibration.episodes, "training episodes to calibrate on")
       ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
+  comparec->add_option("--headroom", cmp.calibration.headroom, "activation formats cover this multiple of the largest value seen")
+      ->check(CLI::Range(1.0, 16.0))
+      ->capture_default_str();
+  comparec->add_option("--exploration", cmp.calibration.exploration, "calibration: probability of a random action")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   comparec->add_option("--json", cmp_json, "write the figures to this JSON file");
   comparec->add_flag("--quiet", cmp_quiet, "no progress line");

@@ -32,6 +32,10 @@ struct CalibrationOptions {
   // beyond their usual range (1.25 saturated them: value errors of 0.02).
   double headroom = 2.0;
   double input_headroom = 1.25;  // input features (bounded by the scene)
+  // The calibrating policy explores with this probability of a random action
+  // (as in training), so near-collision states, whose activations reach far
+  // beyond the usual range, are in the calibration data.
+  double exploration = 0.0;
 };
 
 struct Calibration {
