@@ -93,21 +93,31 @@ void expect_bit_exact(Decide decide, const q::Policy& policy, const std::vector<
 }
 
 // 10,000 recorded observations in four shards (ctest runs them in parallel).
+// Under AddressSanitizer (the CI suite) a quarter of them: the reference
+// engine is ~10x slower there; the release build runs all 10,000.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr std::size_t kObservationsPerShard = 625;
+constexpr std::size_t kSmallSet = 300;
+#else
+constexpr std::size_t kObservationsPerShard = 2500;
+constexpr std::size_t kSmallSet = 1000;
+#endif
 class GeneratedDsarlQ16 : public ::testing::TestWithParam<int> {};
 TEST_P(GeneratedDsarlQ16, BitExactWithTheReferenceEngine) {
-  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", 2500, static_cast<std::uint32_t>(GetParam()) * 60);
-  ASSERT_EQ(obs.size(), 2500u);
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", kObservationsPerShard,
+                                         static_cast<std::uint32_t>(GetParam()) * 60);
+  ASSERT_EQ(obs.size(), kObservationsPerShard);
   expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl::decide(o, d); }, gen_dsarl::policy(), obs);
 }
 INSTANTIATE_TEST_SUITE_P(Shards, GeneratedDsarlQ16, ::testing::Values(0, 1, 2, 3));
 
 TEST(GeneratedDsarlQ8w16, BitExactWithTheReferenceEngine) {
-  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", 1000, 300);
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", kSmallSet, 300);
   expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl8::decide(o, d); }, gen_dsarl8::policy(), obs);
 }
 
 TEST(GeneratedSarlQ16, BitExactWithTheReferenceEngine) {
-  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/sarl_invisible.json", 1000, 400);
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/sarl_invisible.json", kSmallSet, 400);
   expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_sarl::decide(o, d); }, gen_sarl::policy(), obs);
 }
 
