@@ -29,7 +29,8 @@ void ProgressLine::update(unsigned done, const std::string& extra) {
   printed_ = true;
   last_print_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
+  const unsigned fresh = done > already_done_ ? done - already_done_ : 0;
+  const double rate = elapsed > 0.0 ? fresh / elapsed : 0.0;
   const double eta = rate > 0.0 ? (total_ - done) / rate : 0.0;
   // Slow items (training epochs) read better as seconds per item.
   char speed[32];

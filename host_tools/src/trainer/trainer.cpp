@@ -411,6 +411,7 @@ class Trainer {
     const int dim = model_.arch.input_dim();
     const std::size_t row_block = static_cast<std::size_t>(train_humans_) * dim;
     tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " RL", static_cast<unsigned>(s_.rl_episodes), o_.progress);
+    progress.set_already_done(static_cast<unsigned>(rl_episode_));  // resumed: rate over this run's episodes
     acting_->sync(net_);
     target_value_->sync(target_);
     while (rl_episode_ < s_.rl_episodes) {

@@ -14,10 +14,14 @@ class ProgressLine {
   // done items so far; `extra` is appended (e.g. "success 0.43").
   void update(unsigned done, const std::string& extra = {});
   void finish();
+  // Items already done before this line started (a resumed run): the rate
+  // and ETA count only the items done since.
+  void set_already_done(unsigned n) { already_done_ = n; }
 
  private:
   std::string label_;
   unsigned total_;
+  unsigned already_done_ = 0;
   bool enabled_;
   bool tty_;
   bool printed_ = false;
