@@ -89,13 +89,7 @@ std::vector<EngineAgreement> compare_engines(const model::Model& m,
   std::vector<EngineAgreement> out(engines.size());
   for (std::size_t e = 0; e < engines.size(); ++e) out[e].engine = engines[e].first;
   ComparingPolicy policy(m, engines, out);
-  sim::CrowdWorld world(m.env);
-  sim::EpisodeOptions eo;
-  eo.gamma = m.gamma;
-  sim::run_cases(world, policy, options.phase, options.first, options.count, eo,
-                 [&](const sim::EpisodeRecord&, std::uint32_t done, std::uint32_t total) {
-                   if (progress) progress(done, total);
-                 });
+  run_model_cases(m, policy, options.phase, options.first, options.count, progress);
   policy.finish();
   return out;
 }

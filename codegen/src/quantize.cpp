@@ -68,6 +68,17 @@ double round_half_up(double x) { return std::floor(x + 0.5); }
 
 }  // namespace
 
+void run_model_cases(const model::Model& m, sim::RobotPolicy& policy, sim::Phase phase, std::uint32_t first,
+                     std::uint32_t count, const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+  sim::CrowdWorld world(m.env);
+  sim::EpisodeOptions eo;
+  eo.gamma = m.gamma;
+  sim::run_cases(world, policy, phase, first, count, eo,
+                 [&](const sim::EpisodeRecord&, std::uint32_t done, std::uint32_t total) {
+                   if (progress) progress(done, total);
+                 });
+}
+
 Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
                       const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
   Calibration c;
@@ -77,13 +88,7 @@ Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
   policy.set_lookahead(model::LookaheadMode::kConstantVelocity);
   if (options.exploration > 0.0) policy.set_exploration(true, options.exploration);
   CountingPolicy counting(policy);
-  sim::CrowdWorld world(m.env);
-  sim::EpisodeOptions eo;
-  eo.gamma = m.gamma;
-  sim::run_cases(world, counting, options.phase, options.first_case, options.episodes, eo,
-                 [&](const sim::EpisodeRecord&, std::uint32_t done, std::uint32_t total) {
-                   if (progress) progress(done, total);
-                 });
+  run_model_cases(m, counting, options.phase, options.first_case, options.episodes, progress);
   c.decisions = counting.decisions;
   if (c.ranges.actions == 0) throw CodegenError("calibration saw no decision with humans: use more episodes");
   return c;

@@ -12,6 +12,7 @@
 #include "dsarl/codegen/float_graph.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/runtime/qpolicy.hpp"
+#include "dsarl/sim/episode.hpp"
 #include "dsarl/sim/world.hpp"
 
 namespace dsarl::codegen {
@@ -104,6 +105,11 @@ class QuantizedPolicy {
 // the engines cannot hold, and out-of-range scales.
 std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& calibration,
                                           int max_humans);
+
+// Runs `policy` over cases [first, first + count) of `phase` in the model's
+// own world (its env and gamma); `progress(done, total)` after each case.
+void run_model_cases(const model::Model& m, sim::RobotPolicy& policy, sim::Phase phase, std::uint32_t first,
+                     std::uint32_t count, const std::function<void(std::uint32_t, std::uint32_t)>& progress);
 
 // The 15-bit multiplier of a positive real (q::Multiplier); throws
 // CodegenError naming `what` if it cannot be represented (>= 2^14).
