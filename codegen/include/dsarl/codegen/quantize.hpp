@@ -30,7 +30,7 @@ struct CalibrationOptions {
   std::uint32_t episodes = 20;
   // Formats cover headroom x the largest value seen. Activations get more:
   // near-collision states, rare in calibration, drive some channels far
-  // beyond their usual range (1.25 saturated them: value errors of 0.02).
+  // beyond their usual range (see docs/ARCHITECTURE.md, Quantization).
   double headroom = 2.0;
   double input_headroom = 1.25;  // input features (bounded by the scene)
   // The calibrating policy explores with this probability of a random action
