@@ -1,11 +1,14 @@
 # firmware_sim/: the simulated world (agents, ORCA, scenarios, step rules,
-# episodes). Later also the bus transports, firmware application and plant.
+# episodes), the bus interface and its in-process implementation, the plant
+# (world state as CAN snapshots, fault injection, firmware in the loop).
 add_library(dsarl_sim
   src/orca.cpp
   src/crowdnav_orca.cpp
   src/scenario.cpp
   src/world.cpp
-  src/episode.cpp)
+  src/episode.cpp
+  src/in_process_bus.cpp
+  src/plant.cpp)
 target_include_directories(dsarl_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dsarl_sim PUBLIC dsarl_runtime)
 dsarl_warnings(dsarl_sim)

@@ -3,6 +3,7 @@
 add_library(dsarl_tools
   src/env_config.cpp
   src/eval.cpp
+  src/fil.cpp
   src/progress.cpp
   src/tables.cpp
   src/trajectory_figure.cpp
@@ -19,7 +20,7 @@ if(Eigen3_FOUND)
 endif()
 dsarl_warnings(dsarl_tools)
 
-add_executable(dsarl src/main.cpp)
+add_executable(dsarl src/main.cpp src/fil_command.cpp)
 target_link_libraries(dsarl PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11)
 dsarl_warnings(dsarl)
 

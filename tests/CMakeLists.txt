@@ -72,3 +72,10 @@ gtest_discover_tests(dsarl_noheap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOU
 # The generated kernel is built without exceptions: nothing in it may throw.
 add_test(NAME generated_kernel_has_no_exceptions
   COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_q16> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")
+
+# The firmware core frame by frame, and firmware in the loop over the
+# in-process bus against the in-process evaluation.
+add_executable(dsarl_firmware_tests unit/firmware_core_test.cpp)
+target_link_libraries(dsarl_firmware_tests PRIVATE dsarl_runtime GTest::gtest_main)
+dsarl_warnings(dsarl_firmware_tests)
+gtest_discover_tests(dsarl_firmware_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)

@@ -25,6 +25,7 @@
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/tables.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
+#include "fil_command.hpp"
 #ifdef DSARL_HAVE_TORCH
 #include "dsarl/model/crowdnav_import.hpp"
 #include "dsarl/trainer/trainer.hpp"
@@ -236,6 +237,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
 
+  // fil
+  const auto filc = dsarl::tools::add_fil_command(app);
+
   // sim
   CLI::App* simc = app.add_subcommand("sim", "run one case, write its trajectory (CSV) and a figure (SVG)");
   WorldArgs sim_world;
@@ -405,6 +409,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (dsarl::tools::fil_command_parsed(*filc)) return dsarl::tools::run_fil_command(*filc);
     if (eval->parsed()) {
       eo.phase = dsarl::tools::parse_phase(eval_phase);
       eo.progress = !eval_quiet;

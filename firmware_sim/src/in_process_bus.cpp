@@ -1,0 +1,80 @@
+#include <algorithm>
+
+#include "dsarl/sim/bus.hpp"
+
+namespace dsarl::sim {
+
+struct InProcessBusHub::Queue {
+  std::deque<Received> frames;
+  std::vector<BusFilter> filters;
+  bool receive_errors = false;
+  BusStats stats;
+
+  bool accepts(const can::Frame& f) const {
+    if (f.id & can::kErrFlag) return receive_errors;
+    if (filters.empty()) return true;
+    return std::any_of(filters.begin(), filters.end(), [&](const BusFilter& b) { return b.matches(f.id); });
+  }
+};
+
+class InProcessEndpoint final : public Bus {
+ public:
+  explicit InProcessEndpoint(std::shared_ptr<InProcessBusHub> hub) : hub_(std::move(hub)) { hub_->queues_.push_back(&queue_); }
+  ~InProcessEndpoint() override {
+    auto& qs = hub_->queues_;
+    qs.erase(std::remove(qs.begin(), qs.end(), &queue_), qs.end());
+  }
+  InProcessEndpoint(const InProcessEndpoint&) = delete;
+  InProcessEndpoint& operator=(const InProcessEndpoint&) = delete;
+
+  void set_filters(const std::vector<BusFilter>& filters, bool receive_errors) override {
+    queue_.filters = filters;
+    queue_.receive_errors = receive_errors;
+  }
+
+  bool send(const can::Frame& frame, std::string* error) override {
+    if (frame.len > (frame.fd ? can::kFdMaxLen : can::kClassicMaxLen)) {
+      ++queue_.stats.send_errors;
+      if (error) *error = "frame length " + std::to_string(frame.len) + " is too long for a " + (frame.fd ? "CAN FD" : "classic CAN") + " frame";
+      return false;
+    }
+    ++queue_.stats.sent;
+    hub_->deliver(frame, &queue_);
+    return true;
+  }
+
+  Received receive(std::int64_t /*timeout_us*/) override {
+    if (queue_.frames.empty()) return {};
+    Received r = queue_.frames.front();
+    queue_.frames.pop_front();
+    ++queue_.stats.received;
+    return r;
+  }
+
+  BusStats stats() const override { return queue_.stats; }
+
+ private:
+  std::shared_ptr<InProcessBusHub> hub_;
+  InProcessBusHub::Queue queue_;
+};
+
+std::unique_ptr<Bus> InProcessBusHub::open_endpoint() { return std::make_unique<InProcessEndpoint>(shared_from_this()); }
+
+void InProcessBusHub::deliver(const can::Frame& frame, const Queue* from) {
+  ++frames_;
+  if (tap_) tap_(time_s_, frame);
+  for (Queue* q : queues_) {
+    if (q == from) continue;
+    if (!q->accepts(frame)) {
+      ++q->stats.filtered_out;
+      continue;
+    }
+    Received r;
+    r.status = ReceiveStatus::kFrame;
+    r.frame = frame;
+    r.timestamp_s = time_s_;
+    q->frames.push_back(r);
+  }
+}
+
+}  // namespace dsarl::sim

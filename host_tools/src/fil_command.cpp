@@ -1,0 +1,181 @@
+#include "fil_command.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "dsarl/codegen/compare.hpp"
+#include "dsarl/codegen/fixed_engine.hpp"
+#include "dsarl/model/model.hpp"
+#include "dsarl/tools/fil.hpp"
+
+namespace dsarl::tools {
+
+struct FilCommand {
+  CLI::App* app = nullptr;
+  std::string policy;
+  std::string engine = "q16";
+  std::string phase = "test";
+  std::uint32_t first = 0;
+  std::uint32_t count = 500;
+  int node = 0;
+  bool fd = false;
+  bool no_compare = false;
+  bool quiet = false;
+  int max_humans = 10;
+  codegen::CalibrationOptions calibration;
+  std::vector<std::string> faults;
+  std::string json;
+  std::uint32_t budget_us = 200000;
+  std::uint32_t max_age_ms = 150;
+  std::uint32_t safe_stop_periods = 2;
+};
+
+namespace {
+
+void decide_with_engine(void* context, const q::Observation& o, q::Decision& d) {
+  static_cast<codegen::DecisionEngine*>(context)->decide(o, d);
+}
+
+// KIND@STEP or KIND@STEP+COUNT, e.g. drop@10+3.
+sim::FaultWindow parse_fault(const std::string& s) {
+  const auto at = s.find('@');
+  if (at == std::string::npos) throw std::invalid_argument("--fault " + s + ": expected KIND@STEP[+COUNT], e.g. drop@10+3");
+  sim::FaultWindow w;
+  if (!sim::parse_fault_kind(s.substr(0, at), w.kind) || w.kind == sim::FaultKind::kNone) {
+    throw std::invalid_argument("--fault " + s + ": unknown kind '" + s.substr(0, at) +
+                                "' (drop, drop-frame, delay, duplicate, reorder, corrupt, stale, flood, bus-off, reset)");
+  }
+  const std::string rest = s.substr(at + 1);
+  const auto plus = rest.find('+');
+  try {
+    std::size_t used = 0;
+    w.first_step = std::stoi(rest.substr(0, plus), &used);
+    if (used != rest.substr(0, plus).size() || w.first_step < 0) throw std::invalid_argument("step");
+    if (plus != std::string::npos) {
+      w.steps = std::stoi(rest.substr(plus + 1), &used);
+      if (used != rest.substr(plus + 1).size() || w.steps < 1) throw std::invalid_argument("count");
+    }
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--fault " + s + ": STEP must be an integer >= 0 and COUNT >= 1");
+  }
+  return w;
+}
+
+nlohmann::json rejects_json(const can::RejectCounters& r) {
+  return {{"crc", r.crc},       {"sequence", r.sequence}, {"incomplete", r.incomplete}, {"stale", r.stale},
+          {"range", r.range},   {"malformed", r.malformed}, {"overrun", r.overrun}, {"truncated_tracks", r.truncated_tracks}};
+}
+
+}  // namespace
+
+std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
+  auto c = std::make_shared<FilCommand>();
+  CLI::App* f = app.add_subcommand(
+      "fil", "firmware in the loop: the firmware core and the plant over the in-process CAN bus (lockstep), compared "
+             "case by case with the in-process evaluation of the same kernel at the frames' quantization");
+  c->app = f;
+  f->add_option("--policy", c->policy, "weights file (weights/NAME.json, SARL or DSARL)")->required();
+  f->add_option("--engine", c->engine, "fixed-point kernel, quantized in memory exactly as `dsarl codegen` does")
+      ->check(CLI::IsMember({"q16", "q8w16"}))
+      ->capture_default_str();
+  f->add_option("--phase", c->phase, "case set: test, val or train")->check(CLI::IsMember({"test", "val", "train"}))->capture_default_str();
+  f->add_option("--first", c->first, "index of the first case")->capture_default_str();
+  f->add_option("--cases", c->count, "number of cases")->check(CLI::Range(1u, 1000000u))->capture_default_str();
+  f->add_option("--node", c->node, "firmware node ID in the CAN IDs (0..15)")->check(CLI::Range(0, 15))->capture_default_str();
+  f->add_flag("--fd", c->fd, "CAN FD framing of snapshots (robot in one 24-byte frame, 8 humans per frame)");
+  f->add_option("--fault", c->faults,
+                "inject KIND@STEP[+COUNT] in every episode (drop, drop-frame, delay, duplicate, reorder, corrupt, stale, "
+                "flood, bus-off, reset); repeatable");
+  f->add_option("--decision-budget-us", c->budget_us, "firmware: a decision slower than this is answered with a safe stop")
+      ->check(CLI::Range(1u, 250000u))
+      ->capture_default_str();
+  f->add_option("--max-age-ms", c->max_age_ms, "firmware: snapshots older than this are stale")->check(CLI::Range(1u, 10000u))->capture_default_str();
+  f->add_option("--safe-stop-after", c->safe_stop_periods, "firmware: missed periods before safe-stop")
+      ->check(CLI::Range(1u, 100u))
+      ->capture_default_str();
+  f->add_option("--max-humans", c->max_humans, "humans the kernel values (nearest first)")
+      ->check(CLI::Range(1, q::kObservationCapacity))
+      ->capture_default_str();
+  f->add_option("--calibration-episodes", c->calibration.episodes, "training episodes to calibrate on")
+      ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
+  f->add_flag("--no-compare", c->no_compare, "skip the in-process run");
+  f->add_option("--json", c->json, "write summaries, mismatches and bus figures to this JSON file");
+  f->add_flag("--quiet", c->quiet, "no progress line");
+  return c;
+}
+
+bool fil_command_parsed(const FilCommand& c) { return c.app->parsed(); }
+
+int run_fil_command(const FilCommand& c) {
+  FilRunOptions o;
+  o.eval.policy = c.policy;
+  o.eval.phase = parse_phase(c.phase);
+  o.eval.first = c.first;
+  o.eval.count = c.count;
+  o.eval.progress = !c.quiet;
+  validate_case_range(o.eval.phase, c.first, c.count);
+  o.fil.firmware.node = static_cast<std::uint8_t>(c.node);
+  o.fil.firmware.decision_budget_us = c.budget_us;
+  o.fil.firmware.max_snapshot_age_ms = c.max_age_ms;
+  o.fil.firmware.safe_stop_after_missed_periods = c.safe_stop_periods;
+  o.fil.fd = c.fd;
+  for (const std::string& s : c.faults) o.fil.faults.push_back(parse_fault(s));
+  o.compare = !c.no_compare;
+
+  const model::Model m = model::load_model(c.policy);
+  const sim::WorldConfig config = default_world(c.policy);
+  o.fil.period_s = config.time_step;
+  auto tables = codegen::quantize_in_memory(m, codegen::parse_precision(c.engine), c.calibration, c.max_humans);
+  auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
+  const fw::DecisionKernel kernel{&decide_with_engine, engine.get()};
+
+  const FilReport r = run_fil(config, o, kernel);
+  std::printf("%s [%s, firmware in the loop, %s frames, node %d]: %s cases %u..%u (%u), %.2f s wall\n", c.policy.c_str(),
+              c.engine.c_str(), c.fd ? "CAN FD" : "classic CAN", c.node, sim::to_string(o.eval.phase), c.first,
+              c.first + c.count - 1, c.count, r.fil.wall_seconds);
+  std::printf("%s\n%s\n", table_header().c_str(), table_row("firmware in the loop", r.fil.summary).c_str());
+  if (o.compare) {
+    std::printf("%s\n", table_row("in-process (frame quantization)", r.in_process.summary).c_str());
+    std::printf("case by case: %zu of %zu identical", r.fil.records.size() - r.mismatched_cases.size(), r.fil.records.size());
+    if (!r.mismatched_cases.empty()) {
+      std::printf("; differ:");
+      for (std::size_t i = 0; i < r.mismatched_cases.size() && i < 20; ++i) std::printf(" %u", r.mismatched_cases[i]);
+    }
+    std::printf("\n");
+  }
+  const fw::FirmwareCounters& f = r.firmware;
+  std::printf("bus: %llu frames, %llu snapshots sent, %llu commands received (%llu bad), %llu steps without a command\n",
+              static_cast<unsigned long long>(r.stats.frames_on_bus), static_cast<unsigned long long>(r.stats.snapshots_sent),
+              static_cast<unsigned long long>(r.stats.commands_received), static_cast<unsigned long long>(r.stats.bad_commands),
+              static_cast<unsigned long long>(r.stats.steps_without_command));
+  std::printf("firmware: %u snapshots answered, %u rejected (crc %u, sequence %u, incomplete %u, stale %u, range %u, malformed %u), "
+              "%u safe/idle commands, %u missed periods, %u deadline misses, %u error frames\n",
+              f.snapshots_accepted, f.rejected, r.rejects.crc, r.rejects.sequence, r.rejects.incomplete, r.rejects.stale,
+              r.rejects.range, r.rejects.malformed, f.safe_stop_commands, f.missed_periods, f.deadline_misses, f.error_frames);
+  std::printf("decision time (host wall clock, measured by the firmware core): median %.0f us, p99 %.0f us, max %.0f us over %zu decisions\n",
+              r.decision_us_median, r.decision_us_p99, r.decision_us_max, r.stats.decision_us.size());
+  if (!c.json.empty()) {
+    nlohmann::json j;
+    j["policy"] = c.policy;
+    j["engine"] = c.engine;
+    j["cases"] = c.count;
+    j["fil"] = to_json(r.fil);
+    if (o.compare) j["in_process"] = to_json(r.in_process);
+    j["mismatched_cases"] = r.mismatched_cases;
+    j["rejects"] = rejects_json(r.rejects);
+    j["decision_us"] = {{"median", r.decision_us_median}, {"p99", r.decision_us_p99}, {"max", r.decision_us_max}};
+    std::ofstream out(c.json, std::ios::trunc);
+    if (!out) throw std::runtime_error(c.json + ": cannot open for writing");
+    out << j.dump(2) << "\n";
+    std::printf("wrote %s\n", c.json.c_str());
+  }
+  return r.mismatched_cases.empty() ? 0 : 1;
+}
+
+}  // namespace dsarl::tools

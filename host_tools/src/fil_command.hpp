@@ -1,0 +1,19 @@
+// `dsarl fil`: firmware-in-the-loop evaluation from the command line.
+#pragma once
+
+#include <memory>
+
+#include <CLI/CLI.hpp>
+
+namespace dsarl::tools {
+
+struct FilCommand;
+
+// Registers the subcommand; the returned object holds its parsed options.
+std::shared_ptr<FilCommand> add_fil_command(CLI::App& app);
+bool fil_command_parsed(const FilCommand& c);
+// Runs it; bad options throw std::invalid_argument (exit 2 in main). Returns
+// the exit code: 1 if the firmware run differs from the in-process one.
+int run_fil_command(const FilCommand& c);
+
+}  // namespace dsarl::tools
