@@ -252,7 +252,10 @@ Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
       std::swap(out, delayed_);  // this one waits; last period's delayed one (if any) goes now
       break;
     case FaultKind::kDuplicate:
-      if (!out.empty()) out.insert(out.begin() + 1, out[out.size() > first_human + 1 ? first_human : 0]);
+      if (out.size() > first_human + 1) {  // a human track frame twice in a row
+        const can::Frame copy = out[first_human];
+        out.insert(out.begin() + static_cast<std::ptrdiff_t>(first_human) + 1, copy);
+      }
       break;
     case FaultKind::kReorder:
       if (!options_.fd && out.size() > first_human + 2) std::swap(out[first_human], out[first_human + 1]);
@@ -289,7 +292,8 @@ Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
     case FaultKind::kReset: break;
   }
   if (fault != FaultKind::kDelay && !delayed_.empty()) {
-    send_snapshot_frames(delayed_);  // the late one arrives after... nothing newer: it is still stale by age
+    send_snapshot_frames(delayed_);  // the late one: stale by its age
+    ++stats_.snapshots_sent;
     delayed_.clear();
   }
   if (!out.empty()) ++stats_.snapshots_sent;
