@@ -355,6 +355,7 @@ constexpr Frame blank(MessageType t, std::uint8_t node) {
 // Packs one 8-byte record (snapshot records also go 8 to a slot in FD frames).
 constexpr void pack(const RobotMotionRecord& r, std::uint8_t* d) {
   const MessageSpec& m = detail::spec(MessageType::kRobotMotion);
+  for (int i = 0; i < 8; ++i) d[i] = 0;  // put_bits reads each byte: never read an unset one
   put_signal(m, 0, d, r.px);
   put_signal(m, 1, d, r.py);
   put_signal(m, 2, d, r.vx);
@@ -375,6 +376,7 @@ constexpr void pack(const RobotParamsRecord& r, std::uint8_t* d) {
 }
 constexpr void pack(const HumanTrackRecord& r, std::uint8_t* d) {
   const MessageSpec& m = detail::spec(MessageType::kHumanTrack);
+  for (int i = 0; i < 8; ++i) d[i] = 0;  // put_bits reads each byte: never read an unset one
   put_signal(m, 0, d, r.px);
   put_signal(m, 1, d, r.py);
   put_signal(m, 2, d, r.vx);
@@ -383,6 +385,7 @@ constexpr void pack(const HumanTrackRecord& r, std::uint8_t* d) {
 }
 constexpr void pack(const SnapshotCommit& c, std::uint8_t* d) {
   const MessageSpec& m = detail::spec(MessageType::kSnapshotCommit);
+  for (int i = 0; i < 8; ++i) d[i] = 0;  // put_bits reads each byte: never read an unset one
   put_signal(m, 0, d, c.sequence);
   put_signal(m, 1, d, c.human_count);
   put_signal(m, 2, d, c.flags);
