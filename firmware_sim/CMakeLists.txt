@@ -7,6 +7,7 @@ add_library(dsarl_sim
   src/scenario.cpp
   src/world.cpp
   src/episode.cpp
+  src/candump_log.cpp
   src/in_process_bus.cpp
   src/plant.cpp)
 target_include_directories(dsarl_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
