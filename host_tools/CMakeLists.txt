@@ -1,6 +1,7 @@
 # host_tools/: the evaluator, figures and the `dsarl` CLI, the model format
 # and float reference networks, and (with libtorch) the trainer.
 add_library(dsarl_tools
+  src/decode.cpp
   src/env_config.cpp
   src/eval.cpp
   src/fil.cpp

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <string>
 
@@ -21,6 +22,7 @@
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/sim/episode.hpp"
+#include "dsarl/tools/decode.hpp"
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/tables.hpp"
@@ -381,6 +383,17 @@ int main(int argc, char** argv) {
       "and CrowdNav's default world. CrowdNav's attention softmax masks exact-zero scores and does not subtract the "
       "maximum; ours subtracts it (the same values for non-zero scores).");
 
+  // decode
+  CLI::App* decodec = app.add_subcommand(
+      "decode", "print a candump -L bus log frame by frame (message, node, signals with units, CRC checks) and a summary");
+  std::string decode_path;
+  dsarl::tools::DecodeOptions decode_opts;
+  decodec->add_option("LOG", decode_path, "candump -L log, e.g. from the simulated bus or `candump -L can0 > LOG`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  decodec->add_option("--node", decode_opts.node, "only this node's frames (0..15; error frames are always shown)")
+      ->check(CLI::Range(0, static_cast<int>(dsarl::can::kMaxNode)));
+
   std::string names;
   bool known = false;
   for (const CLI::App* sub : app.get_subcommands({})) {
@@ -466,6 +479,10 @@ int main(int argc, char** argv) {
         dsarl::tools::write_trajectory_svg(sim_svg, frames, fo);
         std::printf("wrote %s\n", sim_svg.c_str());
       }
+      return 0;
+    }
+    if (decodec->parsed()) {
+      dsarl::tools::decode_log(decode_path, std::cout, decode_opts);
       return 0;
     }
     if (valuec->parsed()) return run_value(value_weights, value_input);
