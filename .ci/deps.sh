@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libeigen3-dev
   libtorch-dev libopenblas0-pthread python3-torch
+  python3-can can-utils
 )
 
 missing=()

@@ -16,6 +16,15 @@ target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE
 dsarl_warnings(dsarl_unit_tests)
 gtest_discover_tests(dsarl_unit_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
+# The CAN protocol, candump logs and `dsarl decode`'s library; the drift tests
+# hold dsarl.dbc and PROTOCOL.md equal to the C++ table.
+add_executable(dsarl_can_tests unit/can_protocol_test.cpp unit/candump_log_test.cpp)
+target_link_libraries(dsarl_can_tests PRIVATE dsarl_tools GTest::gtest_main)
+target_compile_definitions(dsarl_can_tests PRIVATE DSARL_DBC_PATH="${CMAKE_SOURCE_DIR}/dsarl.dbc"
+  DSARL_PROTOCOL_MD_PATH="${CMAKE_SOURCE_DIR}/PROTOCOL.md")
+dsarl_warnings(dsarl_can_tests)
+gtest_discover_tests(dsarl_can_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+
 # Integration tests run the real `dsarl` program.
 add_executable(dsarl_cli_tests integration/cli_test.cpp)
 target_link_libraries(dsarl_cli_tests PRIVATE dsarl_tools GTest::gtest_main)

@@ -13,6 +13,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "dsarl/runtime/can_protocol.hpp"
+#include "dsarl/sim/candump_log.hpp"
+#include "../unit/can_examples.hpp"
+
 namespace {
 
 struct CliRun {
@@ -135,6 +139,47 @@ TEST(Cli, SimWritesTrajectoryAndFigure) {
   EXPECT_NE(s.str().find("<svg"), std::string::npos);
   EXPECT_NE(s.str().find("Robot"), std::string::npos);
   EXPECT_NE(s.str().find("</svg>"), std::string::npos);
+}
+
+// `dsarl decode` on a log our writer made: names, units, CRC verdicts, the
+// summary; --node filters; a malformed log fails in one line naming FILE:LINE.
+TEST(CliDecode, PrintsFramesWithUnitsAndASummary) {
+  namespace can = dsarl::can;
+  const std::string log = (temp_dir() / "bus.log").string();
+  {
+    dsarl::sim::CandumpLogWriter w(log);
+    can::Frame frames[8];
+    const int n = can::encode_snapshot(1, can::test::protocol_example_snapshot(), true, frames, 8);
+    for (int k = 0; k < n; ++k) w.write(0.001 * k, frames[k]);
+    w.write(0.01, can::encode_command(1, can::VelocityCommand{250, -100, 17, 9, 0, can::CommandMode::kPolicy}));
+    can::Frame bad = can::encode_command(2, can::VelocityCommand{});
+    bad.data[7] ^= 0xFF;
+    w.write(0.02, bad);
+    w.write(0.03, can::encode_reset(2));
+  }
+  CliRun r = run("decode " + log);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* expected : {"RobotMotion node 1 (FD): robot records", "RobotTheta=1.5708 rad", "HumanVx=-0.500 m/s",
+                               "snapshot of 3 robot + 2 human records, crc ok",
+                               "VelocityCommand node 1: CmdVx=0.250 m/s CmdVy=-0.100 m/s", "; crc ok",
+                               "VelocityCommand node 2:", "crc BAD (expected 0x", "Reset node 2:", "valid reset",
+                               "summary: 6 frames read", "  VelocityCommand         2      1\n"}) {
+    EXPECT_NE(r.output.find(expected), std::string::npos) << "missing: " << expected << "\n" << r.output;
+  }
+  r = run("decode " + log + " --node 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("node 1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("summary: 6 frames read, 2 of node 2"), std::string::npos) << r.output;
+
+  const auto malformed = temp_dir() / "malformed.log";
+  std::ofstream(malformed) << "(0000000000.000000) vcan0 011#5253542100000047\n(0000000000.1) vcan0 011#00\n";
+  r = run("decode " + malformed.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(malformed.string() + ":2: "), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one line:\n" << r.output;
+  expect_usage_error("decode /nonexistent/bus.log", "/nonexistent/bus.log");
+  expect_usage_error("decode " + log + " --node 16", "--node");
+  expect_usage_error("decode", "LOG");
 }
 
 }  // namespace
