@@ -9,7 +9,8 @@ add_library(dsarl_sim
   src/episode.cpp
   src/candump_log.cpp
   src/in_process_bus.cpp
-  src/plant.cpp)
+  src/plant.cpp
+  src/realtime_loop.cpp)
 target_include_directories(dsarl_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dsarl_sim PUBLIC dsarl_runtime)
+target_link_libraries(dsarl_sim PUBLIC dsarl_runtime Threads::Threads)
 dsarl_warnings(dsarl_sim)

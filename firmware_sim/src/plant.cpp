@@ -165,6 +165,8 @@ void FirmwareInTheLoopPolicy::begin_episode(CrowdWorld& /*world*/) {
   // A fresh firmware per episode: a robot boots for each run.
   core_ = std::make_unique<fw::FirmwareCore<>>(options_.firmware, kernel_, clock_);
   step_ = 0;
+  // The bus clock runs on across episodes (1 s apart) so a log's time only grows.
+  episode_start_s_ = hub_->time() + 1.0;
   last_velocity_ = {};
   delayed_.clear();
   history_.clear();
@@ -223,7 +225,7 @@ void FirmwareInTheLoopPolicy::plant_drain(std::uint16_t sequence, bool* got, Vec
 Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
   (void)world.rng().random();  // as BusQuantizedPolicy: identical worlds
   const double now = world.global_time();
-  hub_->set_time(now);
+  hub_->set_time(episode_start_s_ + now);
   const auto ts = static_cast<std::uint16_t>(static_cast<std::uint64_t>(std::llround(now * 1000.0)) & 0xFFFFU);
   ++sequence_;
   const can::Snapshot snap = snapshot_from_world(world.robot(), world.observation(), sequence_, ts);
@@ -309,7 +311,7 @@ Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
   Vec2d v = last_velocity_;
   firmware_turn(now);
   plant_drain(sequence_, &got, &v);
-  hub_->set_time(now + options_.period_s);
+  hub_->set_time(episode_start_s_ + now + options_.period_s);
   fw::Outbox tick;
   core_->on_period(tick);
   for (int i = 0; i < tick.count; ++i) {

@@ -4,10 +4,12 @@
 // and report errors instead of hiding them.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -54,30 +56,38 @@ class Bus {
   virtual BusStats stats() const = 0;
 };
 
-// A deterministic bus inside one process: every endpoint sees every frame
-// the others send (no echo to the sender, like CAN_RAW's default), in send
-// order. Time is virtual: set_time() by whoever drives the simulation.
-// Receiving never blocks: an empty queue is a timeout at once.
+// A bus inside one process: every endpoint sees every frame the others send
+// (no echo to the sender, like CAN_RAW's default), in send order.
+// - Virtual time (default, lockstep): set_time() by whoever drives the
+//   simulation; single-threaded use is deterministic.
+// - Monotonic time (real-time mode): timestamps from CLOCK_MONOTONIC, and
+//   receive() waits up to its timeout; endpoints may live in different threads.
 class InProcessBusHub : public std::enable_shared_from_this<InProcessBusHub> {
  public:
   static std::shared_ptr<InProcessBusHub> create() { return std::shared_ptr<InProcessBusHub>(new InProcessBusHub()); }
   std::unique_ptr<Bus> open_endpoint();
   void set_time(double t_s) { time_s_ = t_s; }
-  double time() const { return time_s_; }
+  double time() const;
+  void use_monotonic_clock() { monotonic_ = true; }
   // Sees every frame put on the bus (for logs): (time, frame).
   void set_tap(std::function<void(double, const can::Frame&)> tap) { tap_ = std::move(tap); }
   // Puts a frame on the bus as if from outside (error frames, injected traffic).
   void inject(const can::Frame& frame) { deliver(frame, nullptr); }
-  std::uint64_t frames_on_bus() const { return frames_; }
+  std::uint64_t frames_on_bus() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return frames_;
+  }
 
  private:
   InProcessBusHub() = default;
   friend class InProcessEndpoint;
   struct Queue;
-  void deliver(const can::Frame& frame, const Queue* from);
+  void deliver(const can::Frame& frame, Queue* from);
+  std::mutex mutex_;  // guards the queues, the tap and the counters
   std::vector<Queue*> queues_;
   std::function<void(double, const can::Frame&)> tap_;
   double time_s_ = 0.0;
+  bool monotonic_ = false;
   std::uint64_t frames_ = 0;
 };
 

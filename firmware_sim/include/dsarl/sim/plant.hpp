@@ -109,6 +109,7 @@ class FirmwareInTheLoopPolicy final : public RobotPolicy {
   fw::MicrosecondClock clock_;
   std::uint16_t sequence_ = 0;
   int step_ = 0;
+  double episode_start_s_ = 0.0;
   Vec2d last_velocity_{};
   std::vector<can::Frame> delayed_;
   std::vector<can::Snapshot> history_;  // recent snapshots for kStale
