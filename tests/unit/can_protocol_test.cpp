@@ -3,14 +3,15 @@
 // snapshot framing (classic and FD), unit conversions; and the drift tests:
 // dsarl.dbc and PROTOCOL.md against the C++ table.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <map>
-#include <regex>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -528,8 +529,6 @@ TEST(CanUnits, Q16ToVelocityUnitsRoundsHalfUpAndSaturatesSymmetrically) {
 
 // ------------------------------------------------------ DBC drift test --
 
-// Just enough of the DBC grammar for the file we write: every line must be
-// one of these statements, so a typo is an error, not a skipped line.
 struct DbcSignal {
   std::string name, byte_order, sign, factor, offset, min, max, unit;
   int start = -1, length = -1;
@@ -552,88 +551,190 @@ struct Dbc {
   std::vector<std::string> errors;
 };
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
+// Reads one line of the DBC left to right; any mismatch throws, so a line
+// either is a statement exactly as we write them or is reported.
+class LineCursor {
+ public:
+  explicit LineCursor(const std::string& line) : s_(line) {}
+  bool starts_with(const char* lit) const { return s_.compare(pos_, std::strlen(lit), lit) == 0; }
+  void lit(const char* lit) {
+    if (!starts_with(lit)) fail(std::string("expected \"") + lit + "\"");
+    pos_ += std::strlen(lit);
   }
-  out.push_back(cur);
-  return out;
+  std::string word() {  // identifier or unsigned integer
+    const std::size_t start = pos_;
+    while (pos_ < s_.size() && (std::isalnum(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '_')) ++pos_;
+    if (pos_ == start) fail("expected a name or number");
+    return s_.substr(start, pos_ - start);
+  }
+  int integer() {
+    const std::string w = word();
+    if (w.find_first_not_of("0123456789") != std::string::npos) fail("expected an integer, got " + w);
+    return std::stoi(w);
+  }
+  std::string number() {  // as written: -?digits[.digits]
+    const std::size_t start = pos_;
+    if (pos_ < s_.size() && s_[pos_] == '-') ++pos_;
+    while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.')) ++pos_;
+    if (pos_ == start || s_[pos_ - 1] == '-') fail("expected a number");
+    return s_.substr(start, pos_ - start);
+  }
+  char one_of(const char* chars) {
+    if (pos_ >= s_.size() || std::strchr(chars, s_[pos_]) == nullptr) fail(std::string("expected one of ") + chars);
+    return s_[pos_++];
+  }
+  std::string quoted() {
+    lit("\"");
+    const std::size_t close = s_.find('"', pos_);
+    if (close == std::string::npos) fail("unterminated string");
+    std::string q = s_.substr(pos_, close - pos_);
+    pos_ = close + 1;
+    return q;
+  }
+  bool at_end() const { return pos_ == s_.size(); }
+  void end() {
+    if (!at_end()) fail("unexpected \"" + s_.substr(pos_) + "\"");
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw std::runtime_error(what + " at column " + std::to_string(pos_ + 1));
+  }
+  const std::string& s_;
+  std::size_t pos_ = 0;
+};
+
+void parse_dbc_line(const std::string& line, Dbc& dbc) {
+  LineCursor c(line);
+  if (c.starts_with("BO_ ")) {
+    c.lit("BO_ ");
+    DbcMessage msg;
+    msg.id = static_cast<std::uint32_t>(c.integer());
+    c.lit(" ");
+    msg.name = c.word();
+    c.lit(": ");
+    msg.dlc = c.integer();
+    c.lit(" ");
+    msg.sender = c.word();
+    c.end();
+    dbc.messages.push_back(msg);
+  } else if (c.starts_with(" SG_ ")) {
+    if (dbc.messages.empty()) throw std::runtime_error("SG_ before any BO_");
+    c.lit(" SG_ ");
+    DbcSignal s;
+    s.name = c.word();
+    c.lit(" : ");
+    s.start = c.integer();
+    c.lit("|");
+    s.length = c.integer();
+    c.lit("@");
+    s.byte_order = std::string(1, c.one_of("01"));
+    s.sign = std::string(1, c.one_of("+-"));
+    c.lit(" (");
+    s.factor = c.number();
+    c.lit(",");
+    s.offset = c.number();
+    c.lit(") [");
+    s.min = c.number();
+    c.lit("|");
+    s.max = c.number();
+    c.lit("] ");
+    s.unit = c.quoted();
+    c.lit(" ");
+    s.receivers.push_back(c.word());
+    while (!c.at_end()) {
+      c.lit(",");
+      s.receivers.push_back(c.word());
+    }
+    dbc.messages.back().signals.push_back(s);
+  } else if (c.starts_with("CM_ BO_ ")) {
+    c.lit("CM_ BO_ ");
+    const auto id = static_cast<std::uint32_t>(c.integer());
+    c.lit(" ");
+    dbc.message_comments[id] = c.quoted();
+    c.lit(";");
+    c.end();
+  } else if (c.starts_with("CM_ SG_ ")) {
+    c.lit("CM_ SG_ ");
+    const auto id = static_cast<std::uint32_t>(c.integer());
+    c.lit(" ");
+    const std::string sig = c.word();
+    c.lit(" ");
+    dbc.signal_comments[{id, sig}] = c.quoted();
+    c.lit(";");
+    c.end();
+  } else if (c.starts_with("CM_ ")) {  // the file's and the nodes' comments
+    c.lit("CM_ ");
+    if (c.starts_with("BU_ ")) {
+      c.lit("BU_ ");
+      c.word();
+      c.lit(" ");
+    }
+    c.quoted();
+    c.lit(";");
+    c.end();
+  } else if (c.starts_with("BA_DEF_ ")) {
+    c.lit("BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;");
+    c.end();
+    dbc.cycle_time_defined = true;
+  } else if (c.starts_with("BA_DEF_DEF_ ")) {
+    c.lit("BA_DEF_DEF_ \"GenMsgCycleTime\" 0;");
+    c.end();
+  } else if (c.starts_with("BA_ ")) {
+    c.lit("BA_ \"GenMsgCycleTime\" BO_ ");
+    const auto id = static_cast<std::uint32_t>(c.integer());
+    c.lit(" ");
+    dbc.cycle_ms[id] = c.integer();
+    c.lit(";");
+    c.end();
+  } else if (c.starts_with("VAL_ ")) {
+    c.lit("VAL_ ");
+    c.integer();
+    c.lit(" ");
+    auto& table = dbc.value_tables[c.word()];
+    c.lit(" ");
+    while (!c.starts_with(";")) {
+      const int raw = c.integer();
+      c.lit(" ");
+      table[raw] = c.quoted();
+      c.lit(" ");
+    }
+    c.lit(";");
+    c.end();
+  } else if (c.starts_with("BU_:")) {
+    c.lit("BU_:");
+    while (!c.at_end()) {
+      c.lit(" ");
+      dbc.nodes.push_back(c.word());
+    }
+  } else if (c.starts_with("VERSION ")) {
+    c.lit("VERSION ");
+    c.quoted();
+    c.end();
+  } else if (c.starts_with("\t")) {  // the NS_ block's entries
+    c.lit("\t");
+    c.word();
+    c.end();
+  } else if (line != "NS_ :" && line != "BS_:") {
+    throw std::runtime_error("no statement this test knows");
+  }
 }
 
+// Just enough of the DBC grammar for the file we write: every line must be
+// one of its statements, so a typo is an error, not a skipped line.
 Dbc parse_dbc(const std::string& text) {
   Dbc dbc;
-  const std::regex bo(R"re(^BO_ (\d+) (\w+): (\d+) (\w+)$)re");
-  const std::regex sg(R"re(^ SG_ (\w+) : (\d+)\|(\d+)@([01])([+-]) \(([-0-9.eE]+),([-0-9.eE]+)\) \[([-0-9.eE]+)\|([-0-9.eE]+)\] "([^"]*)" ([\w,]+)$)re");
-  const std::regex cm_bo(R"re(^CM_ BO_ (\d+) "([^"]*)";$)re");
-  const std::regex cm_sg(R"re(^CM_ SG_ (\d+) (\w+) "([^"]*)";$)re");
-  const std::regex cm_other(R"re(^CM_ (BU_ \w+ )?"[^"]*";$)re");
-  const std::regex ba_def(R"re(^BA_DEF_ BO_ "GenMsgCycleTime" INT 0 65535;$)re");
-  const std::regex ba_def_def(R"re(^BA_DEF_DEF_ "GenMsgCycleTime" 0;$)re");
-  const std::regex ba(R"re(^BA_ "GenMsgCycleTime" BO_ (\d+) (\d+);$)re");
-  const std::regex val(R"re(^VAL_ (\d+) (\w+)((?: \d+ "[^"]*")+) ;$)re");
-  const std::regex val_pair(R"re( (\d+) "([^"]*)")re");
-  const std::regex bu(R"re(^BU_:((?: \w+)+)$)re");
-  const std::regex header(R"re(^(VERSION "[^"]*"|NS_ :|\t[A-Z_]+|BS_:)$)re");
   std::istringstream in(text);
   std::string line;
   int number = 0;
-  std::smatch m;
   while (std::getline(in, line)) {
     ++number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    if (std::regex_match(line, m, bo)) {
-      DbcMessage msg;
-      msg.id = static_cast<std::uint32_t>(std::stoul(m[1]));
-      msg.name = m[2];
-      msg.dlc = std::stoi(m[3]);
-      msg.sender = m[4];
-      dbc.messages.push_back(msg);
-    } else if (std::regex_match(line, m, sg)) {
-      if (dbc.messages.empty()) {
-        dbc.errors.push_back("line " + std::to_string(number) + ": SG_ before any BO_");
-        continue;
-      }
-      DbcSignal s;
-      s.name = m[1];
-      s.start = std::stoi(m[2]);
-      s.length = std::stoi(m[3]);
-      s.byte_order = m[4];
-      s.sign = m[5];
-      s.factor = m[6];
-      s.offset = m[7];
-      s.min = m[8];
-      s.max = m[9];
-      s.unit = m[10];
-      s.receivers = split(m[11], ',');
-      dbc.messages.back().signals.push_back(s);
-    } else if (std::regex_match(line, m, cm_bo)) {
-      dbc.message_comments[static_cast<std::uint32_t>(std::stoul(m[1]))] = m[2];
-    } else if (std::regex_match(line, m, cm_sg)) {
-      dbc.signal_comments[{static_cast<std::uint32_t>(std::stoul(m[1])), m[2]}] = m[3];
-    } else if (std::regex_match(line, m, ba_def)) {
-      dbc.cycle_time_defined = true;
-    } else if (std::regex_match(line, m, ba)) {
-      dbc.cycle_ms[static_cast<std::uint32_t>(std::stoul(m[1]))] = std::stoi(m[2]);
-    } else if (std::regex_match(line, m, val)) {
-      const std::string pairs = m[3];
-      auto& table = dbc.value_tables[m[2]];
-      for (std::sregex_iterator it(pairs.begin(), pairs.end(), val_pair), end; it != end; ++it) {
-        table[std::stoi((*it)[1])] = (*it)[2];
-      }
-    } else if (std::regex_match(line, m, bu)) {
-      std::istringstream names(m[1].str());
-      for (std::string n; names >> n;) dbc.nodes.push_back(n);
-    } else if (!std::regex_match(line, header) && !std::regex_match(line, cm_other) &&
-               !std::regex_match(line, ba_def_def)) {
-      dbc.errors.push_back("line " + std::to_string(number) + " is no statement this test knows: " + line);
+    try {
+      parse_dbc_line(line, dbc);
+    } catch (const std::runtime_error& e) {
+      dbc.errors.push_back("line " + std::to_string(number) + ": " + e.what() + ": " + line);
     }
   }
   return dbc;
@@ -648,60 +749,104 @@ std::string physical(std::int64_t raw, const char* factor) {
   return b;
 }
 
-TEST(CanDbc, EveryMessageAndSignalEqualsTheTableAndNothingIsExtra) {
-  const Dbc dbc = parse_dbc(read_text(DSARL_DBC_PATH));
-  for (const std::string& e : dbc.errors) ADD_FAILURE() << DSARL_DBC_PATH << ": " << e;
-  EXPECT_EQ(dbc.nodes, (std::vector<std::string>{"Plant", "Firmware"}));
-  ASSERT_EQ(dbc.messages.size(), kMessageCount) << "one BO_ per kMessages entry, nothing extra";
+// Every way the DBC differs from kMessages, one line each (empty: equal).
+std::vector<std::string> dbc_differences(const Dbc& dbc) {
+  std::vector<std::string> diff = dbc.errors;
+  auto check = [&](bool ok, const std::string& what) {
+    if (!ok) diff.push_back(what);
+    return ok;
+  };
+  check(dbc.nodes == std::vector<std::string>{"Plant", "Firmware"}, "BU_ must list Plant Firmware");
+  check(dbc.messages.size() == kMessageCount,
+        std::to_string(dbc.messages.size()) + " BO_ for " + std::to_string(kMessageCount) + " kMessages entries");
   for (const MessageSpec& spec : kMessages) {
     const std::uint32_t id = frame_id(spec.type, 0);
+    const std::string msg_name = spec.name;
     const auto it = std::find_if(dbc.messages.begin(), dbc.messages.end(), [&](const DbcMessage& d) { return d.id == id; });
-    ASSERT_NE(it, dbc.messages.end()) << "no BO_ " << id << " (" << spec.name << ")";
+    if (!check(it != dbc.messages.end(), "no BO_ " + std::to_string(id) + " (" + msg_name + ")")) continue;
     const DbcMessage& msg = *it;
-    EXPECT_EQ(msg.name, spec.name) << id;
-    EXPECT_EQ(msg.dlc, spec.length) << spec.name;
-    EXPECT_EQ(msg.sender, sender_name(spec.sender)) << spec.name;
-    ASSERT_EQ(msg.signals.size(), spec.signal_count) << spec.name << ": signal count";
+    check(msg.name == spec.name, "BO_ " + std::to_string(id) + " is " + msg.name + ", not " + msg_name);
+    check(msg.dlc == spec.length, msg_name + ": DLC " + std::to_string(msg.dlc));
+    check(msg.sender == sender_name(spec.sender), msg_name + ": sender " + msg.sender);
+    if (!check(msg.signals.size() == spec.signal_count, msg_name + ": " + std::to_string(msg.signals.size()) + " signals, the table has " +
+                                                            std::to_string(spec.signal_count))) {
+      continue;
+    }
     for (int i = 0; i < spec.signal_count; ++i) {
       const SignalSpec& s = spec.signals[i];
       const DbcSignal& d = msg.signals[i];
-      const std::string where = std::string(spec.name) + "." + s.name;
-      EXPECT_EQ(d.name, s.name) << where << " (signal " << i << ")";
-      EXPECT_EQ(d.start, s.start_bit) << where;
-      EXPECT_EQ(d.length, s.length) << where;
-      EXPECT_EQ(d.byte_order, "1") << where << ": little-endian";
-      EXPECT_EQ(d.sign, s.is_signed ? "-" : "+") << where;
-      EXPECT_EQ(d.factor, s.factor) << where;
-      EXPECT_EQ(d.offset, "0") << where;
-      EXPECT_EQ(d.unit, s.unit) << where;
+      const std::string where = msg_name + "." + s.name + ": ";
+      check(d.name == s.name, where + "signal " + std::to_string(i) + " is " + d.name);
+      check(d.start == s.start_bit, where + "start bit " + std::to_string(d.start));
+      check(d.length == s.length, where + "length " + std::to_string(d.length));
+      check(d.byte_order == "1", where + "not little-endian (@1)");
+      check(d.sign == (s.is_signed ? "-" : "+"), where + "sign " + d.sign);
+      check(d.factor == s.factor, where + "factor " + d.factor + ", the table has " + s.factor);
+      check(d.offset == "0", where + "offset " + d.offset);
+      check(d.unit == s.unit, where + "unit \"" + d.unit + "\"");
       const std::int64_t raw_min = s.is_signed ? -(std::int64_t{1} << (s.length - 1)) : 0;
       const std::int64_t raw_max = s.is_signed ? (std::int64_t{1} << (s.length - 1)) - 1 : (std::int64_t{1} << s.length) - 1;
-      EXPECT_EQ(physical(raw_min, s.factor), physical(1, d.min.c_str())) << where << ": min is the raw minimum times the factor";
-      EXPECT_EQ(physical(raw_max, s.factor), physical(1, d.max.c_str())) << where << ": max is the raw maximum times the factor";
-      EXPECT_EQ(d.receivers, std::vector<std::string>{receiver_name(spec.sender)}) << where;
+      check(physical(raw_min, s.factor) == physical(1, d.min.c_str()), where + "min " + d.min + " is not the raw minimum times the factor");
+      check(physical(raw_max, s.factor) == physical(1, d.max.c_str()), where + "max " + d.max + " is not the raw maximum times the factor");
+      check(d.receivers == std::vector<std::string>{receiver_name(spec.sender)}, where + "receivers");
     }
     std::string comment = spec.comment;
     std::replace(comment.begin(), comment.end(), '"', '\'');  // DBC strings hold no double quote
-    ASSERT_TRUE(dbc.message_comments.count(id)) << spec.name << ": no CM_ BO_";
-    EXPECT_EQ(dbc.message_comments.at(id), comment) << spec.name;
+    const auto c = dbc.message_comments.find(id);
+    check(c != dbc.message_comments.end() && c->second == comment, msg_name + ": CM_ BO_ must be the table's comment: " + comment);
+    const auto t = dbc.cycle_ms.find(id);
     if (spec.cycle_ms > 0) {
-      ASSERT_TRUE(dbc.cycle_ms.count(id)) << spec.name << ": no GenMsgCycleTime";
-      EXPECT_EQ(dbc.cycle_ms.at(id), spec.cycle_ms) << spec.name;
+      check(t != dbc.cycle_ms.end() && t->second == spec.cycle_ms, msg_name + ": GenMsgCycleTime must be " + std::to_string(spec.cycle_ms));
     } else {
-      EXPECT_FALSE(dbc.cycle_ms.count(id)) << spec.name << " is event-driven (default cycle time 0)";
+      check(t == dbc.cycle_ms.end(), msg_name + " is event-driven: no GenMsgCycleTime (default 0)");
     }
   }
-  EXPECT_TRUE(dbc.cycle_time_defined);
-  EXPECT_EQ(dbc.cycle_ms.size(), static_cast<std::size_t>(std::count_if(
-                                     std::begin(kMessages), std::end(kMessages), [](const MessageSpec& m) { return m.cycle_ms > 0; })));
+  check(dbc.cycle_time_defined, "no BA_DEF_ GenMsgCycleTime");
+  for (const auto& [id, ms] : dbc.cycle_ms) {
+    const MessageSpec* spec = find_message(static_cast<std::uint8_t>(id >> 4));
+    check(spec != nullptr && (id & 0x0FU) == 0, "GenMsgCycleTime for unknown message " + std::to_string(id));
+  }
   for (const auto& [key, text] : dbc.signal_comments) {
     const MessageSpec* spec = find_message(static_cast<std::uint8_t>(key.first >> 4));
-    ASSERT_NE(spec, nullptr) << "CM_ SG_ for unknown message " << key.first;
-    EXPECT_EQ(key.first & 0x0FU, 0u) << key.second;
-    EXPECT_TRUE(std::any_of(spec->signals, spec->signals + spec->signal_count,
-                            [&](const SignalSpec& s) { return key.second == s.name; }))
-        << "CM_ SG_ for unknown signal " << spec->name << "." << key.second;
-    EXPECT_FALSE(text.empty());
+    const bool known = spec != nullptr && (key.first & 0x0FU) == 0 &&
+                       std::any_of(spec->signals, spec->signals + spec->signal_count,
+                                   [&](const SignalSpec& s) { return key.second == s.name; });
+    check(known, "CM_ SG_ for unknown signal " + std::to_string(key.first) + " " + key.second);
+    check(!text.empty(), "empty CM_ SG_ for " + key.second);
+  }
+  return diff;
+}
+
+TEST(CanDbc, EveryMessageAndSignalEqualsTheTableAndNothingIsExtra) {
+  for (const std::string& d : dbc_differences(parse_dbc(read_text(DSARL_DBC_PATH)))) ADD_FAILURE() << DSARL_DBC_PATH << ": " << d;
+}
+
+TEST(CanDbc, TheComparisonCatchesEachKindOfDrift) {
+  const std::string text = read_text(DSARL_DBC_PATH);
+  struct Mutation {
+    std::string from, to, mention;
+  };
+  const Mutation mutations[] = {
+      {" SG_ HumanVx : 32|12@1- (0.005,0)", " SG_ HumanVx : 32|12@1- (0.004,0)", "HumanTrack.HumanVx: factor 0.004"},
+      {" SG_ HumanVy : 44|12@1-", " SG_ HumanVy : 44|12@1+", "HumanTrack.HumanVy: sign +"},
+      {" SG_ CmdMode : 52|4@1+", " SG_ CmdMode : 51|4@1+", "VelocityCommand.CmdMode: start bit 51"},
+      {" SG_ CmdCrc : 56|8@1+ (1,0) [0|255] \"\" Plant\n", "", "VelocityCommand: 6 signals"},
+      {"[-10.24|10.235] \"m/s\" Firmware\n SG_ HumanVy", "[-10.24|10.24] \"m/s\" Firmware\n SG_ HumanVy", "max 10.24"},
+      {"\"m/s\" Plant", "\"mm/s\" Plant", "unit \"mm/s\""},
+      {"BO_ 48 FirmwareStatus: 8 Firmware", "BO_ 48 FirmwareStatus: 8 Plant", "FirmwareStatus: sender Plant"},
+      {"BO_ 64 RejectCounters: 8 Firmware", "BO_ 64 RejectCounters: 6 Firmware", "RejectCounters: DLC 6"},
+      {"BA_ \"GenMsgCycleTime\" BO_ 48 250;", "BA_ \"GenMsgCycleTime\" BO_ 48 100;", "FirmwareStatus: GenMsgCycleTime"},
+      {"BU_: Plant Firmware\n", "BU_: Plant Firmware\n\nBO_ 1792 Extra: 8 Plant\n", "10 BO_ for 9"},
+  };
+  for (const Mutation& m : mutations) {
+    const std::size_t at = text.find(m.from);
+    ASSERT_NE(at, std::string::npos) << m.from;
+    std::string mutated = text;
+    mutated.replace(at, m.from.size(), m.to);
+    const std::vector<std::string> diff = dbc_differences(parse_dbc(mutated));
+    EXPECT_TRUE(std::any_of(diff.begin(), diff.end(), [&](const std::string& d) { return d.find(m.mention) != std::string::npos; }))
+        << "changing \"" << m.from << "\" should report \"" << m.mention << "\"; reported " << diff.size() << " differences"
+        << (diff.empty() ? std::string() : ", first: " + diff.front());
   }
 }
 
@@ -736,8 +881,10 @@ TEST(CanDbc, ValueTablesEqualTheEnumerations) {
 TEST(CanDbc, TheParserRefusesWhatItDoesNotKnow) {
   // The drift test is only as good as its parser: a mangled line is an error.
   const Dbc bad = parse_dbc("BO_ 16 Reset: 8 Plant\n SG_ ResetMagic : 0|32@1+ (1,0) [0|4294967295] \"\" Firmware\n"
-                            " SG_ Broken : 0|32@1+ (1;0) [0|1] \"\" Firmware\nFOO_ 1 2\n");
-  EXPECT_EQ(bad.errors.size(), 2u);
+                            " SG_ Broken : 0|32@1+ (1;0) [0|1] \"\" Firmware\nFOO_ 1 2\n"
+                            "BO_ 32 VelocityCommand: 8 Firmware extra\nVAL_ 32 CmdMode 0 \"policy\"\n");
+  EXPECT_EQ(bad.errors.size(), 4u);
+  for (const std::string& e : bad.errors) EXPECT_NE(e.find("line "), std::string::npos) << e;
   ASSERT_EQ(bad.messages.size(), 1u);
   EXPECT_EQ(bad.messages[0].signals.size(), 1u);
 }

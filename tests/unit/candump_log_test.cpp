@@ -231,12 +231,9 @@ bool python_has_can() {
   return code == 0;
 }
 
-TEST(CandumpPython, CanLogReaderParsesOurLog) {
-  if (!python_has_can()) {
-    GTEST_SKIP() << kPython << " cannot import can (apt-get install python3-can; .ci/deps.sh installs it)";
-  }
-  // One snapshot in each framing, a command, a reset, error frames and a
-  // 29-bit frame: every line kind the writer produces.
+// One snapshot in each framing, a command, a reset, error frames, a 29-bit
+// and an empty frame: every line kind the writer produces.
+std::vector<Frame> mixed_frames() {
   can::Snapshot s{};
   s.motion = {0, -2000, 0, 0};
   s.goal = {0, 2000, 15708};
@@ -256,11 +253,22 @@ TEST(CandumpPython, CanLogReaderParsesOurLog) {
   frames.push_back(frame(can::kErrFlag | can::kErrBusOff | can::kErrCrtl, {0, 0x20, 0, 0, 0, 0, 0, 0}));
   frames.push_back(frame(0x1ABCDEF0 | can::kEffFlag, {0xDE, 0xAD}));
   frames.push_back(frame(0x7FF, {}));
-  const std::string path = (temp_dir() / "python.log").string();
-  {
-    CandumpLogWriter w(path, "vcan0");
-    for (std::size_t k = 0; k < frames.size(); ++k) w.write(1.5 + 0.001 * static_cast<double>(k), frames[k]);
+  return frames;
+}
+
+std::string write_log(const char* name, const std::vector<Frame>& frames) {
+  const std::string path = (temp_dir() / name).string();
+  CandumpLogWriter w(path, "vcan0");
+  for (std::size_t k = 0; k < frames.size(); ++k) w.write(1.5 + 0.001 * static_cast<double>(k), frames[k]);
+  return path;
+}
+
+TEST(CandumpPython, CanLogReaderParsesOurLog) {
+  if (!python_has_can()) {
+    GTEST_SKIP() << kPython << " cannot import can (apt-get install python3-can; .ci/deps.sh installs it)";
   }
+  const std::vector<Frame> frames = mixed_frames();
+  const std::string path = write_log("python.log", frames);
   const std::string script = (temp_dir() / "read_log.py").string();
   std::ofstream(script) << R"(import json, sys
 import can
@@ -300,6 +308,36 @@ for m in can.LogReader(sys.argv[1]):
     EXPECT_EQ(m["ch"].get<std::string>(), "vcan0") << where;
   }
   EXPECT_EQ(k, frames.size()) << "python-can read fewer messages than we wrote:\n" << out;
+}
+
+// can-utils' own reader: log2asc converts our log to Vector ASC.
+TEST(CandumpCanUtils, Log2ascReadsEveryLine) {
+  constexpr const char* kLog2asc = "/usr/bin/log2asc";
+  if (!std::filesystem::exists(kLog2asc)) GTEST_SKIP() << kLog2asc << " missing (apt-get install can-utils; .ci/deps.sh installs it)";
+  const std::vector<Frame> frames = mixed_frames();
+  const std::string path = write_log("log2asc.log", frames);
+  int code = -1;
+  const std::string out = run_command(std::string(kLog2asc) + " -I " + path + " vcan0", code);
+  ASSERT_EQ(code, 0) << out;
+  int classic = 0, fd = 0, errors = 0, extended = 0;
+  std::istringstream lines(out);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("ErrorFrame") != std::string::npos) ++errors;
+    if (line.find("CANFD") != std::string::npos) ++fd;
+    if (line.find(" Rx   d ") != std::string::npos) ++classic;
+    if (line.find("1ABCDEF0x") != std::string::npos) ++extended;
+  }
+  int want_fd = 0, want_err = 0;
+  for (const Frame& f : frames) {
+    want_fd += f.fd ? 1 : 0;
+    want_err += (f.id & can::kErrFlag) ? 1 : 0;
+  }
+  EXPECT_EQ(fd, want_fd) << out;
+  EXPECT_EQ(errors, want_err) << out;
+  EXPECT_EQ(classic, static_cast<int>(frames.size()) - want_fd - want_err) << out;
+  EXPECT_EQ(extended, 1) << out;
+  EXPECT_NE(out.find("Rx   d 8 00 00 FB FF 00 F8 7F 1E"), std::string::npos)
+      << "bytes of the first HumanTrack record:\n" << out;
 }
 
 // ------------------------------------------------------------- decoding --
