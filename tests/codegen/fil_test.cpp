@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "dsarl/sim/plant.hpp"
+#include "dsarl/sim/realtime_loop.hpp"
 #include "dsarl/tools/fil.hpp"
 #include "dsarl_invisible_q16.hpp"
 
@@ -160,6 +161,29 @@ TEST(FirmwareInTheLoop, FloodOfUnrelatedIdsKeepsEveryPeriodAnswered) {
   EXPECT_EQ(r.stats.steps_without_command, 0u);
   EXPECT_EQ(r.counters.rejected, 0u);
   EXPECT_EQ(r.counters.snapshots_accepted, r.stats.snapshots_sent);
+}
+
+}  // namespace
+
+namespace {
+
+// Real-time mode runs, and its figures are there; nothing here is timed
+// (a slow machine only makes the figures larger).
+TEST(FirmwareRealtime, BothLoopsRunAndEverySnapshotIsSentAndAnswered) {
+  sim::RealtimeOptions o;
+  o.period_s = 0.02;
+  o.firmware_offset_s = 0.01;
+  o.periods = 30;
+  o.firmware.decision_budget_us = 250000;
+  const sim::RealtimeReport r = sim::run_realtime(world(), o, kKernel, tools::host_clock());
+  EXPECT_EQ(r.periods, 30);
+  EXPECT_EQ(r.snapshots_sent, 30u);
+  EXPECT_EQ(r.plant_lateness_us.size(), 30u);
+  EXPECT_GT(r.commands_received, 0u);
+  EXPECT_FALSE(r.commit_to_command_us.empty());
+  EXPECT_FALSE(r.firmware_lateness_us.empty());
+  EXPECT_EQ(r.firmware.rejected, 0u);
+  for (double us : r.commit_to_command_us) EXPECT_GE(us, 0.0);
 }
 
 }  // namespace
