@@ -4,7 +4,8 @@
 # CrowdNav's 500 test cases, with CrowdNav's reward and the paper's, one
 # trajectory figure, and the shipped DSARL model through the codegen: the
 # generated q16 and q8w16 kernels with their reports, the fixed-point engine's
-# agreement with the float policy, and its table row. Outputs go to out/.
+# agreement with the float policy, its table row, and the firmware in the
+# loop over the CAN protocol (bus log, decoded log, figure). Outputs go to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -36,5 +37,14 @@ for engine in float q16; do
   echo
   "$dsarl" eval --policy "$model" --engine "$engine" --cases 500 --json "out/dsarl_invisible_${engine}.json"
 done
+# Firmware in the loop: the same q16 kernel inside the firmware core, fed
+# by the plant over the in-process CAN bus (lockstep), compared case by case
+# with the in-process run at the frames' quantization; every frame logged.
 echo
-echo "main: done; results in out/ (generated kernels and reports in out/generated/)"
+"$dsarl" fil --policy "$model" --engine q16 --cases 500 --log out/fil_bus.log --figure out/fil_case0.svg \
+  --json out/fil_dsarl_invisible.json
+"$dsarl" decode out/fil_bus.log > out/fil_bus_decoded.txt
+echo "decoded bus log: out/fil_bus_decoded.txt; summary:"
+tail -n 13 out/fil_bus_decoded.txt
+echo
+echo "main: done; results in out/ (generated kernels and reports in out/generated/, bus log out/fil_bus.log)"

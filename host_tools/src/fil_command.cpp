@@ -1,5 +1,6 @@
 #include "fil_command.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -11,7 +12,10 @@
 #include "dsarl/codegen/compare.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/model.hpp"
+#include "dsarl/sim/candump_log.hpp"
+#include "dsarl/sim/realtime_loop.hpp"
 #include "dsarl/tools/fil.hpp"
+#include "dsarl/tools/trajectory_figure.hpp"
 
 namespace dsarl::tools {
 
@@ -30,6 +34,11 @@ struct FilCommand {
   codegen::CalibrationOptions calibration;
   std::vector<std::string> faults;
   std::string json;
+  std::string log;
+  std::string figure;
+  bool realtime = false;
+  int periods = 1000;
+  double period_ms = 0.0;
   std::uint32_t budget_us = 200000;
   std::uint32_t max_age_ms = 150;
   std::uint32_t safe_stop_periods = 2;
@@ -71,7 +80,77 @@ nlohmann::json rejects_json(const can::RejectCounters& r) {
           {"range", r.range},   {"malformed", r.malformed}, {"overrun", r.overrun}, {"truncated_tracks", r.truncated_tracks}};
 }
 
+struct Spread {
+  double median = 0, p99 = 0, max = 0;
+};
+Spread spread(std::vector<double> v) {
+  Spread s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))]; };
+  s.median = at(0.5);
+  s.p99 = at(0.99);
+  s.max = v.back();
+  return s;
+}
+
 }  // namespace
+
+static int run_realtime_command(const FilCommand& c, const FilRunOptions& o, const sim::WorldConfig& config, fw::DecisionKernel kernel) {
+  if (!c.faults.empty()) {
+    throw std::invalid_argument("--fault: fault injection runs in lockstep mode only (drop --realtime)");
+  }
+  sim::RealtimeOptions ro;
+  ro.firmware = o.fil.firmware;
+  ro.period_s = c.period_ms > 0 ? c.period_ms / 1000.0 : config.time_step;
+  ro.firmware_offset_s = ro.period_s / 2;
+  ro.periods = c.periods;
+  ro.fd = c.fd;
+  ro.phase = o.eval.phase;
+  ro.first_case = c.first;
+  std::unique_ptr<sim::CandumpLogWriter> log;
+  if (!c.log.empty()) {
+    log = std::make_unique<sim::CandumpLogWriter>(c.log);
+    auto* writer = log.get();
+    ro.tap = [writer](double t, const can::Frame& frame) { writer->write(t, frame); };
+  }
+  if (!c.quiet) {
+    std::fprintf(stderr, "[fil realtime] %d periods of %.0f ms: %.0f s\n", ro.periods, ro.period_s * 1e3, ro.periods * ro.period_s);
+  }
+  const sim::RealtimeReport r = sim::run_realtime(config, ro, kernel, host_clock());
+  const Spread lat = spread(r.commit_to_command_us), pl = spread(r.plant_lateness_us), fl = spread(r.firmware_lateness_us),
+               dec = spread(r.decision_us);
+  std::printf("%s [%s, real-time, %s frames, node %d]: %d periods of %.0f ms, %d episodes finished\n", c.policy.c_str(),
+              c.engine.c_str(), c.fd ? "CAN FD" : "classic CAN", c.node, r.periods, ro.period_s * 1e3, r.episodes_finished);
+  std::printf("snapshots sent %llu, commands received %llu, answered %zu; firmware: %u missed periods, %u deadline misses, %u rejected\n",
+              static_cast<unsigned long long>(r.snapshots_sent), static_cast<unsigned long long>(r.commands_received),
+              r.commit_to_command_us.size(), r.firmware.missed_periods, r.firmware.deadline_misses, r.firmware.rejected);
+  std::printf("| figure (us) | median | p99 | max |\n|---|---|---|---|\n");
+  std::printf("| snapshot commit -> command sent | %.0f | %.0f | %.0f |\n", lat.median, lat.p99, lat.max);
+  std::printf("| decision (firmware-measured) | %.0f | %.0f | %.0f |\n", dec.median, dec.p99, dec.max);
+  std::printf("| plant wake-up lateness (period jitter) | %.0f | %.0f | %.0f |\n", pl.median, pl.p99, pl.max);
+  std::printf("| firmware wake-up lateness (period jitter) | %.0f | %.0f | %.0f |\n", fl.median, fl.p99, fl.max);
+  if (log) {
+    log->flush();
+    std::printf("wrote %s (%llu frames)\n", c.log.c_str(), static_cast<unsigned long long>(log->frames_written()));
+  }
+  if (!c.json.empty()) {
+    nlohmann::json j;
+    j["policy"] = c.policy;
+    j["engine"] = c.engine;
+    j["periods"] = r.periods;
+    j["period_ms"] = ro.period_s * 1e3;
+    j["commit_to_command_us"] = {{"median", lat.median}, {"p99", lat.p99}, {"max", lat.max}, {"samples", r.commit_to_command_us.size()}};
+    j["decision_us"] = {{"median", dec.median}, {"p99", dec.p99}, {"max", dec.max}};
+    j["plant_lateness_us"] = {{"median", pl.median}, {"p99", pl.p99}, {"max", pl.max}};
+    j["firmware_lateness_us"] = {{"median", fl.median}, {"p99", fl.p99}, {"max", fl.max}};
+    std::ofstream out(c.json, std::ios::trunc);
+    if (!out) throw std::runtime_error(c.json + ": cannot open for writing");
+    out << j.dump(2) << "\n";
+    std::printf("wrote %s\n", c.json.c_str());
+  }
+  return 0;
+}
 
 std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
   auto c = std::make_shared<FilCommand>();
@@ -105,6 +184,14 @@ std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
       ->check(CLI::Range(1u, 10000u))
       ->capture_default_str();
   f->add_flag("--no-compare", c->no_compare, "skip the in-process run");
+  f->add_option("--log", c->log, "write every frame on the bus to this file, candump -L format (interface vcan0, virtual time)");
+  f->add_flag("--realtime", c->realtime,
+              "real-time mode instead of lockstep: plant and firmware threads on absolute CLOCK_MONOTONIC deadlines; "
+              "reports commit-to-command latency and period jitter");
+  f->add_option("--periods", c->periods, "real-time mode: control periods to run")->check(CLI::Range(1, 10000000))->capture_default_str();
+  f->add_option("--period-ms", c->period_ms, "real-time mode: control period (default: the world's time step)")
+      ->check(CLI::Range(1.0, 10000.0));
+  f->add_option("--figure", c->figure, "draw the first case, driven over the bus, to this SVG file");
   f->add_option("--json", c->json, "write summaries, mismatches and bus figures to this JSON file");
   f->add_flag("--quiet", c->quiet, "no progress line");
   return c;
@@ -135,7 +222,14 @@ int run_fil_command(const FilCommand& c) {
   auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
   const fw::DecisionKernel kernel{&decide_with_engine, engine.get()};
 
-  const FilReport r = run_fil(config, o, kernel);
+  if (c.realtime) return run_realtime_command(c, o, config, kernel);
+  std::unique_ptr<sim::CandumpLogWriter> log;
+  if (!c.log.empty()) {
+    log = std::make_unique<sim::CandumpLogWriter>(c.log);
+    auto* writer = log.get();
+    o.fil.tap = [writer](double t, const can::Frame& frame) { writer->write(t, frame); };
+  }
+  FilReport r = run_fil(config, o, kernel);
   std::printf("%s [%s, firmware in the loop, %s frames, node %d]: %s cases %u..%u (%u), %.2f s wall\n", c.policy.c_str(),
               c.engine.c_str(), c.fd ? "CAN FD" : "classic CAN", c.node, sim::to_string(o.eval.phase), c.first,
               c.first + c.count - 1, c.count, r.fil.wall_seconds);
@@ -160,6 +254,28 @@ int run_fil_command(const FilCommand& c) {
               r.rejects.range, r.rejects.malformed, f.safe_stop_commands, f.missed_periods, f.deadline_misses, f.error_frames);
   std::printf("decision time (host wall clock, measured by the firmware core): median %.0f us, p99 %.0f us, max %.0f us over %zu decisions\n",
               r.decision_us_median, r.decision_us_p99, r.decision_us_max, r.stats.decision_us.size());
+  if (log) {
+    log->flush();
+    std::printf("wrote %s (%llu frames)\n", c.log.c_str(), static_cast<unsigned long long>(log->frames_written()));
+  }
+  if (!c.figure.empty()) {
+    sim::FilOptions fo = o.fil;
+    fo.tap = nullptr;
+    sim::FirmwareInTheLoopPolicy policy("DSARL firmware", kernel, host_clock(), fo);
+    sim::CrowdWorld world(config);
+    std::vector<sim::TrajectoryFrame> frames;
+    sim::EpisodeOptions eo;
+    eo.trajectory = &frames;
+    const sim::EpisodeRecord rec = sim::run_episode(world, policy, o.eval.phase, c.first, eo);
+    FigureOptions fig;
+    char title[200];
+    std::snprintf(title, sizeof title, "%s [%s] over CAN (firmware in the loop), %s case %u: %s at %.2f s",
+                  m.arch.kind == model::PolicyKind::kDsarl ? "DSARL" : "SARL", c.engine.c_str(), sim::to_string(o.eval.phase),
+                  c.first, sim::to_string(rec.outcome), rec.time);
+    fig.title = title;
+    write_trajectory_svg(c.figure, frames, fig);
+    std::printf("wrote %s\n", c.figure.c_str());
+  }
   if (!c.json.empty()) {
     nlohmann::json j;
     j["policy"] = c.policy;
