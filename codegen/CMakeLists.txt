@@ -6,7 +6,8 @@ add_library(dsarl_codegen
   src/quantize.cpp
   src/emit.cpp
   src/fixed_engine.cpp
-  src/compare.cpp)
+  src/compare.cpp
+  src/recorded_observations.cpp)
 target_include_directories(dsarl_codegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
 dsarl_warnings(dsarl_codegen)
