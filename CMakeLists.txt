@@ -30,4 +30,8 @@ if(DSARL_HOST)
   enable_testing()
   add_subdirectory(tests)
   add_subdirectory(bench)
+elseif(DSARL_TARGET_INPUTS)
+  # Cross build with a host build's generated kernels: the QEMU test images.
+  enable_testing()
+  add_subdirectory(tests/target)
 endif()

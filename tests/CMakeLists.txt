@@ -82,6 +82,9 @@ gtest_discover_tests(dsarl_noheap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOU
 add_test(NAME generated_kernel_has_no_exceptions
   COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_q16> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")
 
+# Cortex-M images (QEMU mps2-an386/an500) bit-identical with the host build.
+include(target/HostSide.cmake)
+
 # The firmware core frame by frame, and firmware in the loop over the
 # in-process bus against the in-process evaluation.
 add_executable(dsarl_firmware_tests unit/firmware_core_test.cpp)

@@ -1,0 +1,25 @@
+# The generated kernels the target images use, shared by the host side
+# (which generates them) and the cross build (which compiles them). Names:
+# <model>_<precision>_h<max humans>.
+set(DSARL_TARGET_MODELS dsarl sarl)
+set(DSARL_TARGET_PRECISIONS q16 q8w16)
+set(DSARL_TARGET_FOOTPRINT_HUMANS 8 16 32)
+# Observations per model bundled into the test images (>= 200 asked).
+set(DSARL_TARGET_OBSERVATIONS 200)
+set(DSARL_TARGET_KERNELS "")
+set(DSARL_TARGET_TEST_KERNELS "")
+foreach(model IN LISTS DSARL_TARGET_MODELS)
+  foreach(precision IN LISTS DSARL_TARGET_PRECISIONS)
+    list(APPEND DSARL_TARGET_TEST_KERNELS ${model}_${precision}_h16)
+    foreach(humans IN LISTS DSARL_TARGET_FOOTPRINT_HUMANS)
+      list(APPEND DSARL_TARGET_KERNELS ${model}_${precision}_h${humans})
+    endforeach()
+  endforeach()
+endforeach()
+set(DSARL_TARGET_BENCH_KERNELS dsarl_q16_h16 dsarl_q8w16_h16)
+
+# dsarl_target_kernel_model(<kernel> <out var>): the model of a kernel name.
+function(dsarl_target_kernel_model kernel out)
+  string(REGEX REPLACE "_q.*$" "" m ${kernel})
+  set(${out} ${m} PARENT_SCOPE)
+endfunction()

@@ -1,0 +1,22 @@
+# CTest tests that run Cortex-M images under QEMU, for the cross build
+# (tests/target/CMakeLists.txt) and for a host build that builds the images
+# itself (HostSide.cmake).
+set(DSARL_QEMU_SCRIPTS ${CMAKE_CURRENT_LIST_DIR})
+find_program(DSARL_QEMU qemu-system-arm)
+
+# dsarl_qemu_tests(<prefix> <machine> <image dir> <cross build dir>)
+function(dsarl_qemu_tests prefix machine image_dir cross_build_dir)
+  if(NOT DSARL_QEMU)
+    message(WARNING "qemu-system-arm not found: no on-target tests (apt-get install qemu-system-arm)")
+    return()
+  endif()
+  foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)
+    add_test(NAME target_${prefix}_${kernel}_same_as_host
+      COMMAND ${CMAKE_COMMAND} -DQEMU=${DSARL_QEMU} -DMACHINE=${machine} -DELF=${image_dir}/decide_${kernel}.elf
+              -DEXPECTED=${DSARL_TARGET_INPUTS}/expected_${kernel}.txt -DMIN_DECISIONS=200
+              -P ${DSARL_QEMU_SCRIPTS}/run_qemu_compare.cmake)
+    set_tests_properties(target_${prefix}_${kernel}_same_as_host PROPERTIES TIMEOUT 900)
+  endforeach()
+  add_test(NAME target_${prefix}_malloc_fails_to_link
+    COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${cross_build_dir} -P ${DSARL_QEMU_SCRIPTS}/expect_no_heap_link_error.cmake)
+endfunction()
