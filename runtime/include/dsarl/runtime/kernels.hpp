@@ -15,8 +15,18 @@
 
 #include <cstdint>
 
-#if defined(__AVX2__)
+// One optimized path per build, chosen at compile time: AVX2 on x86,
+// the Armv7E-M DSP extension (Cortex-M4/M7: SMLALD/SMLAD dual 16-bit MACs),
+// else portable C++. DSARL_PORTABLE_KERNELS forces the portable path (the
+// host test that keeps it honest).
+#if !defined(DSARL_PORTABLE_KERNELS) && defined(__AVX2__)
+#define DSARL_KERNELS_AVX2 1
 #include <immintrin.h>
+#elif !defined(DSARL_PORTABLE_KERNELS) && defined(__ARM_FEATURE_DSP)
+#define DSARL_KERNELS_ARM_DSP 1
+#include <arm_acle.h>
+
+#include <cstring>
 #endif
 
 #include "dsarl/runtime/fixed_q16.hpp"
@@ -138,7 +148,7 @@ inline void dot4_portable(const std::int16_t* x0, const std::int16_t* x1, const 
   }
 }
 
-#if defined(__AVX2__)
+#if defined(DSARL_KERNELS_AVX2)
 namespace avx2 {
 // 16 weights as int16 lanes (int8 weights sign-extended).
 inline __m256i load_weights(const std::int16_t* w) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w)); }
@@ -163,10 +173,89 @@ inline std::int64_t sum32(__m256i v) {
 }  // namespace avx2
 #endif
 
+#if defined(DSARL_KERNELS_ARM_DSP)
+// Armv7E-M: SMLALD adds x_lo*w_lo + x_hi*w_hi to a 64-bit accumulator,
+// exactly the int32 pair sum of dot_pairs widened (the pair is exact, see
+// there); SMLAD adds it to an int32, for layers the codegen proved to fit.
+namespace arm_dsp {
+// Two adjacent int16 values as one word (little endian: element k low).
+// Unaligned loads are allowed on M4/M7; memcpy compiles to one LDR.
+inline std::int32_t load2(const std::int16_t* p) {
+  std::int32_t v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+// Four weights w[0..3] as two words of int16 pairs, (w0, w1) and (w2, w3).
+// int8: four int8 weights w[0..3] as two words of int16 pairs, (w0, w1) and
+// (w2, w3): SXTB16 takes bytes 0 and 2, SXTB16 of the word rotated by 8
+// takes bytes 1 and 3, then PKHBT/PKHTB put each pair in column order.
+inline void load4(const std::int8_t* p, std::int32_t& w01, std::int32_t& w23) {
+  std::uint32_t v;
+  std::memcpy(&v, p, sizeof v);
+  const std::uint32_t even = static_cast<std::uint32_t>(__sxtb16(static_cast<std::int32_t>(v)));  // (w0, w2)
+  const std::uint32_t odd = static_cast<std::uint32_t>(__sxtb16(static_cast<std::int32_t>((v >> 8) | (v << 24))));  // (w1, w3)
+  w01 = static_cast<std::int32_t>((even & 0xFFFFu) | (odd << 16));
+  w23 = static_cast<std::int32_t>((even >> 16) | (odd & 0xFFFF0000u));
+}
+inline void load4(const std::int16_t* p, std::int32_t& w01, std::int32_t& w23) {
+  w01 = load2(p);
+  w23 = load2(p + 2);
+}
+template <bool kInt32Accumulate>
+struct Acc;
+template <>
+struct Acc<false> {
+  using T = std::int64_t;
+  static T mac(std::int32_t x, std::int32_t w, T a) { return __smlald(x, w, a); }
+};
+template <>
+struct Acc<true> {
+  using T = std::int32_t;
+  static T mac(std::int32_t x, std::int32_t w, T a) { return __smlad(x, w, a); }
+};
+
+// Activation rows against one weight row, four columns per step, each
+// weight word loaded once for all kRows rows; returns the columns done (the
+// tail goes portable). kRows = 4 with int32 accumulators; 2 with int64 ones
+// (1 for a single row),
+// where four rows' 64-bit accumulators would not fit the 13 registers.
+template <int kRows, class W, bool kInt32Accumulate>
+inline int dot_rows_step(const std::int16_t* const* x, const W* w, int cols, typename Acc<kInt32Accumulate>::T* acc) {
+  using A = Acc<kInt32Accumulate>;
+  typename A::T a[kRows] = {};
+  int k = 0;
+  for (; k + 3 < cols; k += 4) {
+    std::int32_t w01, w23;
+    load4(w + k, w01, w23);
+    for (int r = 0; r < kRows; ++r) {
+      a[r] = A::mac(load2(x[r] + k), w01, a[r]);
+      a[r] = A::mac(load2(x[r] + k + 2), w23, a[r]);
+    }
+  }
+  for (int r = 0; r < kRows; ++r) acc[r] = a[r];
+  return k;
+}
+
+}  // namespace arm_dsp
+#endif
+
 template <class W, bool kInt32Accumulate>
 inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int16_t* x2, const std::int16_t* x3,
                  const W* w, int cols, std::int64_t* out) {
-#if defined(__AVX2__)
+#if defined(DSARL_KERNELS_ARM_DSP)
+  typename arm_dsp::Acc<kInt32Accumulate>::T acc[4];
+  const std::int16_t* const x[4] = {x0, x1, x2, x3};
+  int vec;
+  if constexpr (kInt32Accumulate) {
+    vec = arm_dsp::dot_rows_step<4, W, true>(x, w, cols, acc);
+  } else {
+    vec = arm_dsp::dot_rows_step<2, W, false>(x, w, cols, acc);
+    arm_dsp::dot_rows_step<2, W, false>(x + 2, w, cols, acc + 2);
+  }
+  std::int64_t tail[4];
+  dot4_portable<W, kInt32Accumulate>(x0 + vec, x1 + vec, x2 + vec, x3 + vec, w + vec, cols - vec, tail);
+  for (int r = 0; r < 4; ++r) out[r] = static_cast<std::int64_t>(acc[r]) + tail[r];
+#elif defined(DSARL_KERNELS_AVX2)
   const int vec = cols & ~15;
   __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;
   for (int k = 0; k < vec; k += 16) {
@@ -208,7 +297,13 @@ inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int1
 // One row against one weight row, same integers as dot4.
 template <class W, bool kInt32Accumulate>
 inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
-#if defined(__AVX2__)
+#if defined(DSARL_KERNELS_ARM_DSP)
+  typename arm_dsp::Acc<kInt32Accumulate>::T acc;
+  const int vec = arm_dsp::dot_rows_step<1, W, kInt32Accumulate>(&x, w, cols, &acc);
+  std::int64_t tail[4];
+  dot4_portable<W, kInt32Accumulate>(x + vec, x + vec, x + vec, x + vec, w + vec, cols - vec, tail);
+  return static_cast<std::int64_t>(acc) + tail[0];
+#elif defined(DSARL_KERNELS_AVX2)
   const int vec = cols & ~15;
   __m256i a = _mm256_setzero_si256();
   for (int k = 0; k < vec; k += 16) {
