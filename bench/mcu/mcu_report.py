@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""Instruction counts and footprint of the Cortex-M images under QEMU.
+
+  bench/mcu/mcu_report.py [--m4 DIR] [--m7 DIR] [--inputs DIR]
+
+DIR: a cross build (cmake --preset m4 / m7, or a host build's target/m4|m7);
+--inputs: the host build's target_inputs/ (kernel reports with the MAC
+counts). Runs measure_*.elf with `-icount shift=0` (SysTick: 40 instructions
+a tick on mps2-an386/an500) and footprint_*.elf (stack painting), reads
+section sizes with arm-none-eabi-size, and prints Markdown tables.
+Figures are QEMU instruction counts, not cycles or time.
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+
+MACHINES = {"m4": "mps2-an386", "m7": "mps2-an500"}
+
+
+def qemu(machine, elf):
+    cmd = ["qemu-system-arm", "-M", machine, "-nographic", "-monitor", "none", "-serial", "none",
+           "-semihosting-config", "enable=on,target=native", "-icount", "shift=0", "-kernel", elf]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    if r.returncode != 0:
+        sys.exit(f"{elf} on {machine}: exit status {r.returncode}\n{r.stdout}{r.stderr}")
+    return r.stdout + r.stderr  # semihosting output arrives on stderr
+
+
+def macs(inputs, kernel, humans):
+    with open(os.path.join(inputs, "kernels", kernel, kernel + "_report.json")) as f:
+        report = json.load(f)
+    for m in report["macs"]:
+        if m["humans"] == humans:
+            return m["naive"], m["executed"]
+    sys.exit(f"{kernel}: no MAC count for {humans} humans")
+
+
+def measure(cpu, build, inputs):
+    rows = []
+    for kernel in ("dsarl_q16_h16", "dsarl_q8w16_h16"):
+        out = qemu(MACHINES[cpu], os.path.join(build, "tests", "target", f"measure_{kernel}.elf"))
+        decide = {}
+        layers = []
+        for line in out.splitlines():
+            f = line.split()
+            if f and f[0] == "decide":
+                decide[(f[1], int(f[2]))] = int(f[4])
+            elif f and f[0] == "layer":
+                layers.append((f[1], int(f[2]), int(f[3]), int(f[4])))
+        rows.append((kernel, decide, layers))
+    return rows
+
+
+def size(elf):
+    out = subprocess.run(["arm-none-eabi-size", "-A", elf], capture_output=True, text=True, check=True).stdout
+    s = {}
+    for line in out.splitlines():
+        f = line.split()
+        if len(f) >= 2 and f[0].startswith("."):
+            s[f[0]] = int(f[1])
+    return s
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--m4", default="build/m4")
+    ap.add_argument("--m7", default="build/m7")
+    ap.add_argument("--inputs", default="build/release/target_inputs")
+    a = ap.parse_args()
+
+    print("### Instructions per decision (QEMU `-icount shift=0`, SysTick x 40; instructions, not cycles)\n")
+    print("| core | kernel | humans | generated kernel | nominal MACs / instruction | executed MACs / instruction | per-action reference engine |")
+    print("|---|---|---|---|---|---|---|")
+    layer_tables = {}
+    for cpu in ("m4", "m7"):
+        build = getattr(a, cpu)
+        if not os.path.isdir(build):
+            print(f"| {cpu} | (no build at {build}) | | | | | |")
+            continue
+        for kernel, decide, layers in measure(cpu, build, a.inputs):
+            layer_tables[(cpu, kernel)] = layers
+            for humans in (5, 16):
+                naive, executed = macs(a.inputs, kernel, humans)
+                n = decide[("generated", humans)]
+                ref = decide[("reference_per_action", humans)]
+                print(f"| {cpu.upper()} | {kernel} | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |")
+    print("\n### Layer kinds, 5 humans, one block of 4 actions (M4)\n")
+    print("| kernel | layer | rows | MACs | instructions | MACs / instruction |")
+    print("|---|---|---|---|---|---|")
+    for (cpu, kernel), layers in layer_tables.items():
+        if cpu != "m4":
+            continue
+        for name, rows, m, n in layers:
+            ratio = f"{m / n:.3f}" if m else "-"
+            print(f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |")
+
+    build = a.m4
+    print("\n### Footprint (M4 image: kernel + startup + one decision; arm-none-eabi-size, stack painted on QEMU)\n")
+    print("| kernel | flash (code + tables) | of which weights | static RAM (.data + .bss) | worst stack seen | RAM + stack |")
+    print("|---|---|---|---|---|---|")
+    tdir = os.path.join(build, "tests", "target")
+    kernels = sorted(f[len("footprint_"):-4] for f in os.listdir(tdir) if f.startswith("footprint_") and f.endswith(".elf"))
+    key = lambda k: (k.split("_")[0], k.split("_")[1], int(k.split("_h")[-1]))
+    for kernel in sorted(kernels, key=key):
+        elf = os.path.join(tdir, f"footprint_{kernel}.elf")
+        s = size(elf)
+        flash = s.get(".text", 0) + s.get(".ARM.exidx", 0) + s.get(".data", 0)
+        ram = s.get(".data", 0) + s.get(".bss", 0)
+        out = qemu(MACHINES["m4"], elf)
+        stack = int(re.search(r"stack_bytes (\d+)", out).group(1))
+        with open(os.path.join(a.inputs, "kernels", kernel, kernel + "_report.json")) as f:
+            weights = json.load(f)["footprint"]["weight_bytes"]
+        print(f"| {kernel} | {flash:,} B | {weights:,} B | {ram:,} B | {stack:,} B | {ram + stack:,} B |")
+
+
+if __name__ == "__main__":
+    main()
