@@ -39,7 +39,7 @@ struct FilCommand {
   bool realtime = false;
   int periods = 1000;
   double period_ms = 0.0;
-  std::uint32_t budget_us = 200000;
+  std::uint32_t budget_us = 250000;
   std::uint32_t max_age_ms = 150;
   std::uint32_t safe_stop_periods = 2;
 };
@@ -170,7 +170,7 @@ std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
   f->add_option("--fault", c->faults,
                 "inject KIND@STEP[+COUNT] in every episode (drop, drop-frame, delay, duplicate, reorder, corrupt, stale, "
                 "flood, bus-off, reset); repeatable");
-  f->add_option("--decision-budget-us", c->budget_us, "firmware: a decision slower than this is answered with a safe stop")
+  f->add_option("--decision-budget-us", c->budget_us, "firmware: a decision slower than this is answered with a safe stop (measured in host wall time, so the default is the whole 250 ms period: a loaded host must not change lockstep outcomes)")
       ->check(CLI::Range(1u, 250000u))
       ->capture_default_str();
   f->add_option("--max-age-ms", c->max_age_ms, "firmware: snapshots older than this are stale")->check(CLI::Range(1u, 10000u))->capture_default_str();
