@@ -214,28 +214,46 @@ struct Acc<true> {
   static T mac(std::int32_t x, std::int32_t w, T a) { return __smlad(x, w, a); }
 };
 
-// Activation rows against one weight row, four columns per step, each
-// weight word loaded once for all kRows rows; returns the columns done (the
-// tail goes portable). kRows = 4 with int32 accumulators; 2 with int64 ones
-// (1 for a single row),
+// Activation rows against one weight row, each weight word loaded once for
+// all kRows rows: four columns per step, then a last pair and a last column.
+// kRows = 4 with int32 accumulators; 2 with int64 ones (1 for a single row),
 // where four rows' 64-bit accumulators would not fit the 13 registers.
 template <int kRows, class W, bool kInt32Accumulate>
-inline int dot_rows_step(const std::int16_t* const* x, const W* w, int cols, typename Acc<kInt32Accumulate>::T* acc) {
+inline void dot_rows(const std::int16_t* const* x, const W* w, int cols, std::int64_t* out) {
   using A = Acc<kInt32Accumulate>;
   typename A::T a[kRows] = {};
   int k = 0;
-  for (; k + 3 < cols; k += 4) {
+  for (; k + 7 < cols; k += 8) {  // two steps per loop pass: fewer compare-and-branch
+    std::int32_t w01, w23, w45, w67;
+    load4(w + k, w01, w23);
+    load4(w + k + 4, w45, w67);
+    for (int r = 0; r < kRows; ++r) {
+      a[r] = A::mac(load2(x[r] + k), w01, a[r]);
+      a[r] = A::mac(load2(x[r] + k + 2), w23, a[r]);
+      a[r] = A::mac(load2(x[r] + k + 4), w45, a[r]);
+      a[r] = A::mac(load2(x[r] + k + 6), w67, a[r]);
+    }
+  }
+  if (k + 3 < cols) {
     std::int32_t w01, w23;
     load4(w + k, w01, w23);
     for (int r = 0; r < kRows; ++r) {
       a[r] = A::mac(load2(x[r] + k), w01, a[r]);
       a[r] = A::mac(load2(x[r] + k + 2), w23, a[r]);
     }
+    k += 4;
   }
-  for (int r = 0; r < kRows; ++r) acc[r] = a[r];
-  return k;
+  if (k + 1 < cols) {
+    const std::int32_t w01 = static_cast<std::int32_t>((static_cast<std::uint32_t>(w[k]) & 0xFFFFu) |
+                                                       (static_cast<std::uint32_t>(w[k + 1]) << 16));
+    for (int r = 0; r < kRows; ++r) a[r] = A::mac(load2(x[r] + k), w01, a[r]);
+    k += 2;
+  }
+  if (k < cols) {
+    for (int r = 0; r < kRows; ++r) a[r] += static_cast<std::int32_t>(x[r][k]) * w[k];
+  }
+  for (int r = 0; r < kRows; ++r) out[r] = a[r];
 }
-
 }  // namespace arm_dsp
 #endif
 
@@ -243,18 +261,13 @@ template <class W, bool kInt32Accumulate>
 inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int16_t* x2, const std::int16_t* x3,
                  const W* w, int cols, std::int64_t* out) {
 #if defined(DSARL_KERNELS_ARM_DSP)
-  typename arm_dsp::Acc<kInt32Accumulate>::T acc[4];
   const std::int16_t* const x[4] = {x0, x1, x2, x3};
-  int vec;
   if constexpr (kInt32Accumulate) {
-    vec = arm_dsp::dot_rows_step<4, W, true>(x, w, cols, acc);
+    arm_dsp::dot_rows<4, W, true>(x, w, cols, out);
   } else {
-    vec = arm_dsp::dot_rows_step<2, W, false>(x, w, cols, acc);
-    arm_dsp::dot_rows_step<2, W, false>(x + 2, w, cols, acc + 2);
+    arm_dsp::dot_rows<2, W, false>(x, w, cols, out);
+    arm_dsp::dot_rows<2, W, false>(x + 2, w, cols, out + 2);
   }
-  std::int64_t tail[4];
-  dot4_portable<W, kInt32Accumulate>(x0 + vec, x1 + vec, x2 + vec, x3 + vec, w + vec, cols - vec, tail);
-  for (int r = 0; r < 4; ++r) out[r] = static_cast<std::int64_t>(acc[r]) + tail[r];
 #elif defined(DSARL_KERNELS_AVX2)
   const int vec = cols & ~15;
   __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;
@@ -298,11 +311,9 @@ inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int1
 template <class W, bool kInt32Accumulate>
 inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
 #if defined(DSARL_KERNELS_ARM_DSP)
-  typename arm_dsp::Acc<kInt32Accumulate>::T acc;
-  const int vec = arm_dsp::dot_rows_step<1, W, kInt32Accumulate>(&x, w, cols, &acc);
-  std::int64_t tail[4];
-  dot4_portable<W, kInt32Accumulate>(x + vec, x + vec, x + vec, x + vec, w + vec, cols - vec, tail);
-  return static_cast<std::int64_t>(acc) + tail[0];
+  std::int64_t out;
+  arm_dsp::dot_rows<1, W, kInt32Accumulate>(&x, w, cols, &out);
+  return out;
 #elif defined(DSARL_KERNELS_AVX2)
   const int vec = cols & ~15;
   __m256i a = _mm256_setzero_si256();
