@@ -104,11 +104,20 @@ Footprint footprint(const QuantizedPolicy& qp) {
   f.flash_bytes += static_cast<std::int64_t>(qp.input_frac_bits.size()) +
                    4 * static_cast<std::int64_t>(qp.speed_fraction.size() + qp.heading_cos.size() + qp.heading_sin.size()) +
                    160;  // the Policy struct itself
-  // HoistedWorkspace on a 32-bit target, field by field (qnet_hoisted.hpp).
-  const std::int64_t H = f.max_humans, W = f.width, M = f.map_size, B = kBlock, R = H * B;
+  // HoistedWorkspace on a 32-bit target, field by field (qnet_hoisted.hpp),
+  // in its hoisted form and in the compact one (one action per pass, maps
+  // in the feature rows).
+  const std::int64_t H = f.max_humans, W = f.width, M = f.map_size;
   const std::int64_t ctx = 4 + 36 + H * 20 + H * 20 + H * M * 2 + 4;
-  f.workspace_bytes = ctx + H * W * 8 + B * W * 8 + R * 4 + R * 14 * 2 + 4 * R * W * 2 + W * 2 + 2 * R * 2 +
-                      B * (W + kSelfDim) * 2 + B * W * 2 + H * 4 + 2 * W * 8 + 2 * q::kMaxDecisionActions * 4;
+  auto workspace = [&](std::int64_t B, bool hoist_maps) {
+    const std::int64_t R = H * B;
+    const std::int64_t map_acc = hoist_maps ? H * W * 8 : 8;
+    const std::int64_t feature_stride = hoist_maps ? kJointDim + 1 : (kJointDim + M + 1) / 2 * 2;
+    return ctx + map_acc + B * W * 8 + R * 4 + R * feature_stride * 2 + 4 * R * W * 2 + W * 2 + 2 * R * 2 +
+           B * (W + kSelfDim) * 2 + B * W * 2 + H * 4 + 2 * W * 8 + 2 * q::kMaxDecisionActions * 4;
+  };
+  f.workspace_bytes = workspace(kBlock, true);
+  f.compact_workspace_bytes = workspace(1, false);
   return f;
 }
 
@@ -236,9 +245,14 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << q16(p.reward.collision_penalty) << ", " << q16(p.reward.discomfort_dist) << ", "
     << q16(p.reward.discomfort_penalty_factor) << "},\n"
     << "    " << p.max_humans << ",  // max humans\n};\n\n"
-    << "// The one static arena: " << f.workspace_bytes << " bytes on a 32-bit target.\n"
+    << "// The one static arena: " << f.workspace_bytes << " bytes on a 32-bit target; built with\n"
+    << "// DSARL_COMPACT_WORKSPACE (boards with little RAM) " << f.compact_workspace_bytes
+    << " bytes: one action per pass and the\n// local maps' columns recomputed per action, the same integers.\n"
+    << "#if defined(DSARL_COMPACT_WORKSPACE)\n"
+    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", 1, false> g_workspace;\n"
+    << "#else\n"
     << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", " << f.block
-    << "> g_workspace;\n\n}  // namespace\n\n"
+    << "> g_workspace;\n#endif\n\n}  // namespace\n\n"
     << "const dsarl::q::Policy& policy() { return kPolicy; }\n\n"
     << "void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {\n"
     << "  dsarl::q::decide_hoisted(kPolicy, observation, decision, g_workspace);\n}\n\n"
@@ -282,8 +296,11 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
   o << "\n## Footprint (32-bit target)\n\n"
     << "- Flash (const tables): " << f.flash_bytes << " bytes, of which weights " << f.weight_bytes << ".\n"
     << "- RAM: one static workspace of " << f.workspace_bytes << " bytes (" << f.max_humans << " humans, width "
-    << f.width << ", " << f.block << " actions per pass).\n"
-    << "- Stack: not computed by the generator; measure with the Cortex-M build (`-fstack-usage`).\n";
+    << f.width << ", " << f.block << " actions per pass); " << f.compact_workspace_bytes
+    << " bytes built with DSARL_COMPACT_WORKSPACE (one action per pass, local maps not hoisted), as the\n"
+    << "  Cortex-M images are.\n"
+    << "- Measured on Cortex-M4 (QEMU): image flash and RAM from `arm-none-eabi-size`, worst-case stack by\n"
+    << "  stack painting: `bench/mcu/mcu_report.py` (README, section Cortex-M4 / M7 on QEMU).\n";
   return o.str();
 }
 
@@ -313,6 +330,7 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
   }
   const Footprint f = footprint(qp);
   j["footprint"] = {{"flash_bytes", f.flash_bytes}, {"weight_bytes", f.weight_bytes}, {"workspace_bytes", f.workspace_bytes},
+                    {"compact_workspace_bytes", f.compact_workspace_bytes},
                     {"max_humans", f.max_humans}, {"width", f.width}, {"block", f.block}};
   return j.dump(2) + "\n";
 }

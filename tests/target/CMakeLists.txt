@@ -21,21 +21,36 @@ target_link_options(dsarl_mps2 PUBLIC -T${CMAKE_CURRENT_SOURCE_DIR}/mps2/mps2.ld
 if(NOT DSARL_TARGET_CPU STREQUAL "cortex-m4")
   set(DSARL_TARGET_KERNELS ${DSARL_TARGET_TEST_KERNELS})
 endif()
+# dsarl_target_kernel(<lib> <kernel> [COMPACT]): a generated kernel; COMPACT
+# selects its small-RAM workspace (DSARL_COMPACT_WORKSPACE), as a board with
+# 32 KB of RAM needs.
+function(dsarl_target_kernel lib kernel)
+  cmake_parse_arguments(K "COMPACT" "" "" ${ARGN})
+  add_library(${lib} STATIC ${inputs}/kernels/${kernel}/${kernel}.cpp)
+  target_include_directories(${lib} PUBLIC ${inputs}/kernels/${kernel})
+  target_link_libraries(${lib} PUBLIC dsarl_runtime)
+  if(K_COMPACT)
+    target_compile_definitions(${lib} PRIVATE DSARL_COMPACT_WORKSPACE=1)
+  endif()
+  target_compile_options(${lib} PRIVATE -fstack-usage)
+  dsarl_warnings(${lib})
+endfunction()
 foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
-  add_library(dsarl_kernel_${kernel} STATIC ${inputs}/kernels/${kernel}/${kernel}.cpp)
-  target_include_directories(dsarl_kernel_${kernel} PUBLIC ${inputs}/kernels/${kernel})
-  target_link_libraries(dsarl_kernel_${kernel} PUBLIC dsarl_runtime)
-  target_compile_options(dsarl_kernel_${kernel} PRIVATE -fstack-usage)
-  dsarl_warnings(dsarl_kernel_${kernel})
+  dsarl_target_kernel(dsarl_kernel_${kernel} ${kernel} COMPACT)
 endforeach()
 
-# dsarl_target_image(<image> <main.cpp> <kernel> <model>): one kernel, its
-# model's observation bundle, startup; <image>.elf and a link map.
+# dsarl_target_image(<image> <main.cpp> <kernel> <model> [<kernel library>]):
+# one kernel (by default its compact build), its model's observation
+# bundle, startup; <image>.elf and a link map.
 function(dsarl_target_image image main kernel model)
+  set(lib dsarl_kernel_${kernel})
+  if(ARGC GREATER 4)
+    set(lib ${ARGV4})
+  endif()
   add_executable(${image} ${main} ${inputs}/observations_${model}.cpp)
   target_compile_definitions(${image} PRIVATE DSARL_KERNEL_HEADER="${kernel}.hpp"
     DSARL_KERNEL=dsarl_generated::${kernel} DSARL_KERNEL_NAME="${kernel}")
-  target_link_libraries(${image} PRIVATE dsarl_kernel_${kernel} dsarl_mps2)
+  target_link_libraries(${image} PRIVATE ${lib} dsarl_mps2)
   target_link_options(${image} PRIVATE -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${image}.map)
   set_target_properties(${image} PROPERTIES SUFFIX .elf)
   dsarl_warnings(${image})
@@ -52,6 +67,9 @@ endforeach()
 foreach(kernel IN LISTS DSARL_TARGET_BENCH_KERNELS)
   dsarl_target_kernel_model(${kernel} model)
   dsarl_target_image(measure_${kernel} measure_on_target.cpp ${kernel} ${model})
+  # The hoisted workspace too (more RAM, fewer MACs), for the comparison.
+  dsarl_target_kernel(dsarl_kernel_${kernel}_hoisted ${kernel})
+  dsarl_target_image(measure_${kernel}_hoisted measure_on_target.cpp ${kernel} ${model} dsarl_kernel_${kernel}_hoisted)
 endforeach()
 
 # The no-heap check must be able to fail: an image that calls malloc, built

@@ -11,7 +11,9 @@
 
 namespace dsarl_target {
 
-class LineBuffer {
+// Text in a fixed buffer; what does not fit is dropped.
+template <std::size_t kSize>
+class TextBuffer {
  public:
   void text(const char* s) {
     while (*s != '\0') put(*s++);
@@ -40,12 +42,14 @@ class LineBuffer {
 
  private:
   void put(char c) {
-    if (size_ + 1 < sizeof buf_) buf_[size_++] = c;
+    if (size_ + 1 < kSize) buf_[size_++] = c;
   }
-  // The longest line: 8 fields plus 96 values of up to 11 characters each.
-  char buf_[1280];
+  char buf_[kSize];
   std::size_t size_ = 0;
 };
+
+// The longest decision line: 8 fields plus 96 values of up to 11 characters each.
+using LineBuffer = TextBuffer<1280>;
 
 inline void format_decision(int index, const dsarl::q::Decision& d, LineBuffer& line) {
   line.clear();

@@ -17,7 +17,7 @@ extern const ObservationBundle kBenchObservations;
 namespace {
 dsarl::q::Observation g_observation;
 dsarl::q::Decision g_decision;
-dsarl_target::LineBuffer g_line;
+dsarl_target::TextBuffer<96> g_line;  // small: the image is measured
 }  // namespace
 
 int target_main() {

@@ -15,6 +15,7 @@ struct Footprint {
   std::int64_t flash_bytes = 0;     // const tables (weights, biases, multipliers, formats, actions)
   std::int64_t weight_bytes = 0;    // of which weights
   std::int64_t workspace_bytes = 0; // the static arena on a 32-bit target (4-byte pointers)
+  std::int64_t compact_workspace_bytes = 0;  // the same built with DSARL_COMPACT_WORKSPACE
   int max_humans = 0, width = 0, map_size = 0, block = 0;
 };
 

@@ -8,6 +8,10 @@
 //    loaded serves block x humans rows (four at a time in the kernel).
 // Integer addition is associative, so splitting a layer's dot product into
 // parts computed at different times changes nothing in the result.
+//
+// kHoistMaps = false is the small-RAM form for boards: no per-human int64
+// map accumulators; each feature row carries its local map and mlp1's first
+// layer runs over all its columns per action (more MACs, same integers).
 #pragma once
 
 #include <cstdint>
@@ -19,13 +23,17 @@
 namespace dsarl::q {
 
 // kWidth: the widest layer, kMapSize: the local map size (>= 1),
-// kBlock: candidate actions per pass.
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4>
+// kBlock: candidate actions per pass, kHoistMaps: see above.
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4, bool kHoistMaps = true>
 struct HoistedWorkspace {
   static constexpr int kRows = kMaxHumans * kBlock;
-  static constexpr int kFeatureStride = kJointDim + 1;  // 14: even, for the pairwise kernel
+  // Feature rows: the 13 action features (14: even, for the pairwise
+  // kernel), or the whole network input when the maps are not hoisted.
+  static constexpr int kFeatureStride = kHoistMaps ? kJointDim + 1 : (kJointDim + kMapSize + 1) / 2 * 2;
+  static constexpr int kMapRows = kHoistMaps ? kMaxHumans : 1;
+  static constexpr int kMapWidth = kHoistMaps ? kWidth : 1;
   DecisionContext<kMaxHumans, kMapSize> ctx;
-  std::int64_t map_acc[kMaxHumans][kWidth];  // bias + W_map . map_i
+  std::int64_t map_acc[kMapRows][kMapWidth];  // bias + W_map . map_i (hoisted form only)
   std::int64_t mean_acc[kBlock][kWidth];     // bias + W_mean . mean
   const std::int64_t* init[kRows];
   std::int16_t x[kRows][kFeatureStride];
@@ -85,10 +93,10 @@ inline void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, i
   }
 }
 
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock>
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock, bool kHoistMaps>
 void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
-                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock>& ws) {
-  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock>;
+                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps>& ws) {
+  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps>;
   if (!begin_decision(p, obs, out, ws.ctx)) return;
   const Network& net = p.net;
   const int n = ws.ctx.n;
@@ -97,11 +105,23 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
   const int ed = net.mlp1.layers[net.mlp1.count - 1].out;
   const int pd = net.mlp2.layers[net.mlp2.count - 1].out;
 
-  // Once per decision: bias + the local maps' columns of mlp1's first layer.
-  for (int i = 0; i < n; ++i) {
-    for (int o = 0; o < first.out; ++o) ws.map_acc[i][o] = first.bias[o];
+  if constexpr (kHoistMaps) {
+    // Once per decision: bias + the local maps' columns of mlp1's first layer.
+    for (int i = 0; i < n; ++i) {
+      for (int o = 0; o < first.out; ++o) ws.map_acc[i][o] = first.bias[o];
+    }
+    if (map_size > 0) {
+      layer_accumulate_rows(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size, &ws.map_acc[0][0], kWidth);
+    }
+  } else {
+    // Once per decision: each human's map into its feature rows, after the
+    // 13 columns action_features() rewrites per action.
+    for (int b = 0; b < kBlock; ++b) {
+      for (int i = 0; i < n; ++i) {
+        for (int k = 0; k < map_size; ++k) ws.x[b * n + i][kJointDim + k] = ws.ctx.maps[i][k];
+      }
+    }
   }
-  if (map_size > 0) layer_accumulate_rows(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size, &ws.map_acc[0][0], kWidth);
 
   for (int a0 = 0; a0 < p.actions.count; a0 += kBlock) {
     const int block = (p.actions.count - a0) < kBlock ? (p.actions.count - a0) : kBlock;
@@ -109,10 +129,17 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     for (int b = 0; b < block; ++b) {
       ws.rewards[a0 + b] = action_features(p, ws.ctx, a0 + b, &ws.x[b * n][0], Ws::kFeatureStride);
     }
-    // mlp1 layer 0: the 13 action-dependent columns on top of map_acc.
-    for (int r = 0; r < rows; ++r) ws.init[r] = ws.map_acc[r % n];
+    // mlp1 layer 0: the 13 action-dependent columns on top of map_acc, or
+    // every column on top of the bias.
+    for (int r = 0; r < rows; ++r) {
+      if constexpr (kHoistMaps) {
+        ws.init[r] = ws.map_acc[r % n];
+      } else {
+        ws.init[r] = first.bias;
+      }
+    }
     std::int16_t* h = net.mlp1.count == 1 ? &ws.e[0][0] : &ws.buf_a[0][0];
-    layer_rows(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kJointDim, ws.init, h, kWidth);
+    layer_rows(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, kWidth);
     mlp_rows(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
              &ws.e[0][0], kWidth);
     mlp_rows(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
