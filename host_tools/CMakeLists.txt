@@ -33,3 +33,12 @@ if(Torch_FOUND)
   target_link_libraries(dsarl PRIVATE dsarl_trainer)
   target_compile_definitions(dsarl PRIVATE DSARL_HAVE_TORCH=1)
 endif()
+
+# The firmware and the plant as separate programs on a CAN bus (SocketCAN:
+# vcan0 between processes), kernels quantized in memory as `dsarl fil` does.
+add_executable(dsarl-firmware src/firmware_main.cpp src/process_kernel.cpp)
+target_link_libraries(dsarl-firmware PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11)
+dsarl_warnings(dsarl-firmware)
+add_executable(dsarl-plant src/plant_main.cpp src/process_kernel.cpp)
+target_link_libraries(dsarl-plant PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11)
+dsarl_warnings(dsarl-plant)

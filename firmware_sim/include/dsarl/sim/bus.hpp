@@ -1,5 +1,5 @@
 // The bus interface firmware and plant talk through, and its in-process
-// implementation. SocketCAN is the other implementation (issue 7); both keep
+// implementation. SocketCAN is the other implementation (socketcan_bus.hpp); both keep
 // kernel filter semantics (a frame passes if id & mask == filter.id & mask)
 // and report errors instead of hiding them.
 #pragma once
@@ -41,6 +41,7 @@ struct BusStats {
   std::uint64_t received = 0;
   std::uint64_t filtered_out = 0;
   std::uint64_t send_errors = 0;
+  std::uint64_t receive_drops = 0;  // frames the kernel dropped from a full receive queue (SocketCAN)
 };
 
 class Bus {
