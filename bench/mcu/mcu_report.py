@@ -40,7 +40,7 @@ def macs(inputs, kernel, humans):
 
 def measure(cpu, build, inputs):
     rows = []
-    for kernel in ("dsarl_q16_h16", "dsarl_q8w16_h16"):
+    for kernel in ("dsarl_q16_h16", "dsarl_q16_h16_hoisted", "dsarl_q8w16_h16", "dsarl_q8w16_h16_hoisted"):
         out = qemu(MACHINES[cpu], os.path.join(build, "tests", "target", f"measure_{kernel}.elf"))
         decide = {}
         layers = []
@@ -72,7 +72,7 @@ def main():
     a = ap.parse_args()
 
     print("### Instructions per decision (QEMU `-icount shift=0`, SysTick x 40; instructions, not cycles)\n")
-    print("| core | kernel | humans | generated kernel | nominal MACs / instruction | executed MACs / instruction | per-action reference engine |")
+    print("| core | kernel | humans | generated kernel | nominal MACs / instruction | hoisted MACs / instruction | per-action reference engine |")
     print("|---|---|---|---|---|---|---|")
     layer_tables = {}
     for cpu in ("m4", "m7"):
@@ -83,22 +83,24 @@ def main():
         for kernel, decide, layers in measure(cpu, build, a.inputs):
             layer_tables[(cpu, kernel)] = layers
             for humans in (5, 16):
-                naive, executed = macs(a.inputs, kernel, humans)
+                naive, executed = macs(a.inputs, kernel.replace("_hoisted", ""), humans)
                 n = decide[("generated", humans)]
                 ref = decide[("reference_per_action", humans)]
-                print(f"| {cpu.upper()} | {kernel} | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |")
+                form = "hoisted workspace" if kernel.endswith("_hoisted") else "compact workspace"
+                name = kernel.replace("_hoisted", "")
+                print(f"| {cpu.upper()} | {name} ({form}) | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |")
     print("\n### Layer kinds, 5 humans, one block of 4 actions (M4)\n")
     print("| kernel | layer | rows | MACs | instructions | MACs / instruction |")
     print("|---|---|---|---|---|---|")
     for (cpu, kernel), layers in layer_tables.items():
-        if cpu != "m4":
+        if cpu != "m4" or kernel.endswith("_hoisted"):
             continue
         for name, rows, m, n in layers:
             ratio = f"{m / n:.3f}" if m else "-"
             print(f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |")
 
     build = a.m4
-    print("\n### Footprint (M4 image: kernel + startup + one decision; arm-none-eabi-size, stack painted on QEMU)\n")
+    print("\n### Footprint (M4 image: compact-workspace kernel + startup + one 16-human decision; arm-none-eabi-size, stack painted on QEMU)\n")
     print("| kernel | flash (code + tables) | of which weights | static RAM (.data + .bss) | worst stack seen | RAM + stack |")
     print("|---|---|---|---|---|---|")
     tdir = os.path.join(build, "tests", "target")
