@@ -3,6 +3,10 @@
 # observations and the expected host results come from a host build's
 # target_inputs/ (DSARL_TARGET_INPUTS; tests/target/HostSide.cmake).
 set(inputs ${DSARL_TARGET_INPUTS})
+if(NOT EXISTS ${inputs}/observations_dsarl.cpp)
+  message(FATAL_ERROR "DSARL_TARGET_INPUTS=${inputs} holds no target inputs yet: make them with a host build first, "
+    "e.g. `cmake --preset release && cmake --build --preset release --target dsarl_target_inputs_all`")
+endif()
 include(${CMAKE_CURRENT_SOURCE_DIR}/Kernels.cmake)
 
 # Startup, semihosting and the linker script, linked into every image.
