@@ -9,6 +9,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libeigen3-dev
   libtorch-dev libopenblas0-pthread python3-torch
   python3-can can-utils
+  qemu-system-x86 busybox-static cpio
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib qemu-system-arm
 )
 
