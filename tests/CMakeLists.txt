@@ -96,3 +96,40 @@ target_link_libraries(dsarl_fil_tests PRIVATE dsarl_tools dsarl_test_kernel_dsar
 target_compile_definitions(dsarl_fil_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights")
 dsarl_warnings(dsarl_fil_tests)
 gtest_discover_tests(dsarl_fil_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+
+# SocketCAN on a real kernel CAN stack: the bus's GoogleTests (they skip
+# where the kernel has no CAN or no vcan0), and the vcan suite with the
+# firmware and plant programs and can-utils, run inside a QEMU guest booting
+# Debian's kernel when this host has no CAN (tests/vcan/run_vm_tests.sh).
+add_executable(dsarl_vcan_tests vcan/socketcan_bus_test.cpp)
+target_link_libraries(dsarl_vcan_tests PRIVATE dsarl_sim GTest::gtest_main)
+dsarl_warnings(dsarl_vcan_tests)
+gtest_discover_tests(dsarl_vcan_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+add_test(NAME vcan_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/run_vm_tests.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(vcan_suite PROPERTIES TIMEOUT 1200)
+# The same programs with the generated q16 DSARL kernel built in (--kernel
+# generated): no calibration at start-up, which takes a minute under QEMU TCG.
+foreach(program firmware plant)
+  add_executable(dsarl_vcan_${program} ${CMAKE_SOURCE_DIR}/host_tools/src/${program}_main.cpp
+    ${CMAKE_SOURCE_DIR}/host_tools/src/process_kernel.cpp)
+  target_include_directories(dsarl_vcan_${program} PRIVATE ${CMAKE_SOURCE_DIR}/host_tools/src)
+  target_link_libraries(dsarl_vcan_${program} PRIVATE dsarl_tools dsarl_codegen dsarl_test_kernel_dsarl_q16 CLI11::CLI11)
+  target_compile_definitions(dsarl_vcan_${program} PRIVATE DSARL_GENERATED_KERNEL_HEADER="dsarl_invisible_q16.hpp"
+    DSARL_GENERATED_KERNEL_NAMESPACE=dsarl_generated::dsarl_invisible_q16)
+  dsarl_warnings(dsarl_vcan_${program})
+endforeach()
+
+# The fuzz target's invariants (no crash/UB, no motion without an accepted
+# snapshot) on deterministic random inputs; with clang, also the libFuzzer
+# target: build/<preset>/tests/dsarl_fuzz_firmware_frames -max_total_time=60 CORPUS_DIR
+add_executable(dsarl_fuzz_stress_tests fuzz/firmware_frames_stress_test.cpp fuzz/firmware_frames_fuzz.cpp)
+target_link_libraries(dsarl_fuzz_stress_tests PRIVATE dsarl_runtime GTest::gtest_main)
+dsarl_warnings(dsarl_fuzz_stress_tests)
+gtest_discover_tests(dsarl_fuzz_stress_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_executable(dsarl_fuzz_firmware_frames fuzz/libfuzzer_main.cpp fuzz/firmware_frames_fuzz.cpp)
+  target_link_libraries(dsarl_fuzz_firmware_frames PRIVATE dsarl_runtime)
+  target_compile_options(dsarl_fuzz_firmware_frames PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(dsarl_fuzz_firmware_frames PRIVATE -fsanitize=fuzzer,address,undefined)
+  dsarl_warnings(dsarl_fuzz_firmware_frames)
+endif()

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdio>
 #include <exception>
+#include <future>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -111,6 +112,29 @@ int main(int argc, char** argv) {
       r->p = plant;
       return r;
     };
+    // The in-process reference runs beside the bus run (its own thread: the
+    // bus run only waits for the firmware, which decides in its own process).
+    std::future<tools::EvalReport> reference;
+    tools::ProcessKernel kernel;
+    if (!no_compare) {
+      kernel = tools::load_process_kernel(kernel_options);
+      const fw::DecisionKernel k = kernel.kernel();
+      tools::EvalOptions io = eo;
+      io.policy_factory = [k, &stop]() -> std::unique_ptr<sim::RobotPolicy> {
+        struct Stoppable final : sim::RobotPolicy {  // a signal also ends the reference run
+          sim::BusQuantizedPolicy inner;
+          const std::atomic<bool>& stop;
+          Stoppable(fw::DecisionKernel kernel, const std::atomic<bool>& s) : inner("in-process", kernel), stop(s) {}
+          std::string name() const override { return inner.name(); }
+          sim::Vec2d act(sim::CrowdWorld& w) override {
+            if (stop.load()) throw sim::PlantStopped();
+            return inner.act(w);
+          }
+        };
+        return std::make_unique<Stoppable>(k, stop);
+      };
+      reference = std::async(std::launch::async, [config, io] { return tools::run_eval(config, io); });
+    }
     const tools::EvalReport over_bus = tools::run_eval(config, eo);
     const sim::BusPlantStats& s = plant->stats();
     if (!quiet_cases) {
@@ -119,19 +143,16 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%s\n%s\n", tools::table_header().c_str(), tools::table_row("over the bus (" + bus_spec + ")", over_bus.summary).c_str());
-    std::printf("plant node %d: %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures; "
+    std::printf("plant node %d: %.1f s wall for %zu cases over the bus; %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures; "
                 "firmware status: state %d faults 0x%02x rejected %u\n",
-                node, static_cast<unsigned long long>(s.snapshots_sent), static_cast<unsigned long long>(s.answers),
+                node, over_bus.wall_seconds, over_bus.records.size(), static_cast<unsigned long long>(s.snapshots_sent),
+                static_cast<unsigned long long>(s.answers),
                 static_cast<unsigned long long>(s.unanswered), static_cast<unsigned long long>(s.other_commands),
                 static_cast<unsigned long long>(s.bad_commands), static_cast<unsigned long long>(s.send_failures),
                 static_cast<int>(s.last_status.state), s.last_status.faults, s.last_status.rejected_snapshots);
     int rc = s.unanswered == 0 && s.send_failures == 0 ? 0 : 1;
     if (!no_compare) {
-      const tools::ProcessKernel kernel = tools::load_process_kernel(kernel_options);
-      const fw::DecisionKernel k = kernel.kernel();
-      tools::EvalOptions io = eo;
-      io.policy_factory = [k]() -> std::unique_ptr<sim::RobotPolicy> { return std::make_unique<sim::BusQuantizedPolicy>("in-process", k); };
-      const tools::EvalReport in_process = tools::run_eval(config, io);
+      const tools::EvalReport in_process = reference.get();
       std::size_t same = 0;
       std::printf("%s\n", tools::table_row("in-process (frame quantization)", in_process.summary).c_str());
       std::printf("differ:");

@@ -1,0 +1,174 @@
+#!/bin/sh
+# The vcan suite: our programs and can-utils on a real Linux CAN stack
+# (inside the QEMU guest of run_vm_tests.sh, or on a host with vcan0).
+# POSIX sh (busybox in the guest). One "--- PASS|FAIL name" line per test,
+# a summary line, exit 1 if any test failed.
+# env: BIN (programs, also BIN/host_tools and BIN/tests), WEIGHTS (the
+# DSARL weights file), OUT (files to export), IFACE (vcan0).
+set -u
+IFACE=${IFACE:-vcan0}
+OUT=${OUT:-/tmp/vcan-out}
+T=$(mktemp -d)
+mkdir -p "$OUT"
+passed=0; failed=0
+mark=$(date +%s)
+pass() { now=$(date +%s); echo "--- PASS $1 ($((now - mark)) s)"; mark=$now; passed=$((passed + 1)); }
+fail() { now=$(date +%s); echo "--- FAIL $1 ($((now - mark)) s)"; mark=$now; failed=$((failed + 1)); }
+check() { if [ "$1" -eq 0 ]; then pass "$2"; else fail "$2"; fi; }
+prog() { for d in "$BIN" "$BIN/host_tools" "$BIN/tests"; do [ -x "$d/$1" ] && { echo "$d/$1"; return; }; done; echo "missing-$1"; }
+# The programs with the generated q16 kernel built in: under emulation,
+# quantizing at start-up (dsarl-firmware's default) takes a minute a process.
+# Test 2 runs dsarl-firmware itself, the kernel quantized in memory.
+FW=$(prog dsarl_vcan_firmware); PLANT=$(prog dsarl_vcan_plant); GTEST=$(prog dsarl_vcan_tests)
+KERNEL="--policy $WEIGHTS --kernel generated"
+BUS="--bus socketcan:$IFACE"
+hexnode() { printf '%X' "$1"; }
+
+start_fw() {  # NODE [options]: firmware in the background, its pid in FW_PID_NODE
+  n=$1; shift
+  # Lockstep tests compare outcomes, not timing: a loaded emulated machine may
+  # pause a process longer than the default budget or snapshot age.
+  "$FW" $BUS --node "$n" $KERNEL --decision-budget-us 10000000 --max-age-ms 10000 "$@" >"$T/fw$n.txt" 2>&1 &
+  eval "FW_PID_$n=$!"
+}
+wait_fw() {  # NODE: its first status frame (the kernel is loaded, the socket bound)
+  candump -L -n 1 -T 300000 "$IFACE,03$(hexnode "$1"):7FF" >/dev/null
+}
+stop_fw() {  # NODE [SIGNAL]: clean shutdown, the exit code
+  eval "p=\$FW_PID_$1"
+  kill -"${2:-TERM}" "$p"; wait "$p"
+}
+status_state() {  # NODE: FwState of its next status frame (decimal)
+  line=$(candump -L -n 1 -T 5000 "$IFACE,03$(hexnode "$1"):7FF")
+  echo "$line" | sed -n 's/.*#\(..\).*/\1/p' | sed 's/^0//'
+}
+plant() {  # NODE CASES [options]: lockstep run with comparison, output in plantNODE.txt
+  n=$1; c=$2; shift 2
+  "$PLANT" $BUS --node "$n" --cases "$c" $KERNEL --wait-firmware-s 300 --quiet-cases "$@" >"$T/plant$n.txt" 2>&1
+}
+identical() {  # NODE CASES: the plant's report says every case matched
+  grep -q "case by case: $2 of $2 identical" "$T/plant$1.txt"
+}
+
+echo "=== vcan suite on $IFACE ($(cat /sys/class/net/$IFACE/mtu 2>/dev/null) byte MTU)"
+
+# 1. The transport and the firmware core on the socket (GoogleTest).
+"$GTEST" --gtest_brief=1 2>&1 | tail -25
+check $? "gtest: SocketCAN bus (round trip, filters, FD, timestamps, error frames -> firmware fault, send failures, missing interface)"
+
+# 2. can-utils as the plant: a hand-built snapshot (PROTOCOL.md) is answered.
+FW_GENERATED=$FW; KERNEL_GENERATED=$KERNEL
+FW=$(prog dsarl-firmware); KERNEL="--policy $WEIGHTS --calibration-episodes 1"
+start_fw 1
+wait_fw 1
+candump -L -n 1 -T 60000 "$IFACE,021:7FF" >"$T/answer.txt" &
+dump=$!
+sleep 1
+for f in 101#000030F800000000 111#0000D0075C3D0000 121#2C01E80300000000 131#EE0200009C0F001E 131#18FCF4013C80FD1E 141#01000200FA00C8A3; do
+  cansend "$IFACE" "$f"
+done
+wait $dump
+data=$(sed -n 's/.* 021#\([0-9A-F]*\)$/\1/p' "$T/answer.txt")
+echo "answer to the hand-built snapshot: 021#$data"
+# byte 5 = CmdSequenceEcho 01, high nibble of byte 6 = CmdMode 0 (policy)
+[ "$(echo "$data" | cut -c11-12)" = 01 ] && [ "$(echo "$data" | cut -c13)" = 0 ]
+check $? "cansend: a hand-built classic snapshot of node 1 is answered by a policy command echoing sequence 1"
+
+# 3. An error frame from user space latches a fault; a hand-built Reset clears it.
+cansend "$IFACE" 20000040#0000000000000000   # CAN_ERR_FLAG | CAN_ERR_BUSOFF
+sleep 1
+s_fault=$(status_state 1)
+cansend "$IFACE" 011#5253542100000047
+sleep 1
+s_reset=$(status_state 1)
+echo "state after bus-off: $s_fault, after Reset: $s_reset"
+[ "$s_fault" = 4 ] && [ "$s_reset" = 1 ]
+check $? "cansend: bus-off error frame -> fault (state 4); Reset 011#5253542100000047 -> wait-for-goal (state 1)"
+stop_fw 1 INT
+rc=$?
+cat "$T/fw1.txt"
+FW=$FW_GENERATED; KERNEL=$KERNEL_GENERATED
+[ $rc -eq 0 ] && grep -q "1 resets" "$T/fw1.txt" && grep -q "1 error frames" "$T/fw1.txt"
+check $? "firmware: clean shutdown on SIGINT, counters report the error frame and the reset"
+
+# 4. Firmware and plant as separate processes, lockstep, >= 50 cases, split
+#    over two firmware nodes on one bus, their plants running at once.
+cases=${DSARL_VCAN_CASES:-50}
+half=$((cases / 2))
+start_fw 2; start_fw 3
+plant 2 $half & p2=$!
+plant 3 $((cases - half)) --first $half & p3=$!
+wait $p2; r2=$?; wait $p3; r3=$?
+stop_fw 2; stop_fw 3
+for n in 2 3; do grep -E "^(over the bus|in-process|plant node|differ|case by case)" "$T/plant$n.txt"; done
+[ $r2 -eq 0 ] && [ $r3 -eq 0 ] && identical 2 $half && identical 3 $((cases - half))
+check $? "lockstep over vcan, two firmware nodes (2, 3) and two plants on one bus: all $cases cases identical to the in-process run"
+if [ $r2 -ne 0 ] || [ $r3 -ne 0 ]; then cat "$T/fw2.txt" "$T/fw3.txt"; fi
+
+# 5. CAN FD snapshots (vcan's MTU is 72).
+start_fw 7 --fd
+plant 7 3 --fd; rc=$?
+stop_fw 7
+tail -3 "$T/plant7.txt"
+[ $rc -eq 0 ] && identical 7 3
+check $? "lockstep over vcan with CAN FD frames: 3 cases identical"
+
+# 6. candump -L captures a session; canplayer replays the plant's frames into
+#    a fresh firmware, which sends the same answers.
+start_fw 5
+wait_fw 5
+candump -L "$IFACE" >"$OUT/session.log" &
+dump=$!
+plant 5 2 --no-compare; rc=$?
+sleep 1
+kill $dump; wait $dump
+stop_fw 5
+grep -E " 1[0-4]5#" "$OUT/session.log" >"$T/plant_frames.log"
+answers() { sed -n 's/.* 025#\([0-9A-F]*\)$/\1/p' "$1" | awk '{ m = substr($0, 13, 1); if (m == "0" || m == "3") print substr($0, 1, 12) }'; }
+answers "$OUT/session.log" >"$T/answers_recorded.txt"
+start_fw 5
+wait_fw 5
+candump -L "$IFACE,025:7FF" >"$T/replayed.log" &
+dump=$!
+sleep 1
+# At the recorded pace (a lockstep session: one snapshot per answer), so the
+# firmware's receive queue never overflows as it would with a burst (-t).
+canplayer -I "$T/plant_frames.log"
+# The last snapshot's answer, then stop listening (bounded wait).
+want=$(wc -l <"$T/answers_recorded.txt")
+i=0
+while [ "$(answers "$T/replayed.log" | wc -l)" -lt "$want" ] && [ $i -lt 120 ]; do sleep 1; i=$((i + 1)); done
+kill $dump; wait $dump
+stop_fw 5
+grep "^firmware node 5" "$T/fw5.txt"
+answers "$T/replayed.log" >"$T/answers_replayed.txt"
+echo "recorded $(wc -l <"$OUT/session.log") frames, $want answers; replay gave $(wc -l <"$T/answers_replayed.txt")"
+[ $rc -eq 0 ] && [ "$want" -gt 10 ] && cmp -s "$T/answers_recorded.txt" "$T/answers_replayed.txt"
+check $? "canplayer: replaying a recorded session into a fresh firmware reproduces its commands"
+
+# 7. cangen floods random IDs and payloads, and garbage on the firmware's own
+#    IDs: no motion commanded, periods kept; afterwards it still drives right.
+start_fw 6
+wait_fw 6
+cangen "$IFACE" -g 0 -I r -L r -D r -n 20000
+for id in 106 116 126 136 146 016; do cangen "$IFACE" -g 0 -I $id -L 8 -D r -n 1000; done
+sleep 2
+plant 6 3; rc=$?
+stop_fw 6
+cat "$T/fw6.txt"
+tail -2 "$T/plant6.txt"
+# All commands before the plant were zero (safe/idle); the garbage on its IDs was refused.
+line=$(grep "^firmware node 6" "$T/fw6.txt")
+answered=$(echo "$line" | sed -n 's/.* \([0-9]*\) snapshots answered.*/\1/p')
+sent=$(echo "$line" | sed -n 's/.* \([0-9]*\) commands sent (\([0-9]*\) safe.*/\1 \2/p')
+rejected=$(echo "$line" | sed -n 's/.*answered, \([0-9]*\) rejected.*/\1/p')
+periods=$(echo "$line" | sed -n 's/.*; \([0-9]*\) periods$/\1/p')
+steps=$(sed -n 's/.* \([0-9]*\) snapshots sent, .*/\1/p' "$T/plant6.txt")
+echo "answered $answered of the plant's $steps snapshots; commands sent / safe: $sent; rejected $rejected; periods $periods"
+policy=$(echo "$sent" | awk '{print $1 - $2}')
+[ $rc -eq 0 ] && identical 6 3 && [ "$answered" = "$steps" ] && [ "$policy" = "$steps" ] && [ "${rejected:-0}" -gt 0 ] && [ "${periods:-0}" -ge 8 ]
+check $? "cangen flood: only the plant's snapshots answered (garbage refused), the period kept, the next 3 cases identical"
+
+rm -rf "$T"
+echo "vcan suite: $passed passed, $failed failed"
+[ $failed -eq 0 ]
