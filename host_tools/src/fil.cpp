@@ -55,7 +55,8 @@ FilReport run_fil(const sim::WorldConfig& config, const FilRunOptions& options, 
   // Episode summaries of the firmware are kept per episode (the core is
   // rebuilt for each), so a policy wrapper collects them after each one.
   sim::FilOptions fil_options = options.fil;
-  auto fil_policy = std::make_shared<sim::FirmwareInTheLoopPolicy>(label + " [firmware]", kernel, host_clock(), fil_options);
+  const fw::MicrosecondClock clock = options.clock.now_us ? options.clock : host_clock();
+  auto fil_policy = std::make_shared<sim::FirmwareInTheLoopPolicy>(label + " [firmware]", kernel, clock, fil_options);
   struct Collecting final : sim::RobotPolicy {
     std::shared_ptr<sim::FirmwareInTheLoopPolicy> inner;
     FilReport* report = nullptr;

@@ -25,8 +25,14 @@ constexpr std::uint32_t kCases = 60;
 
 sim::WorldConfig world() { return tools::default_world(DSARL_WEIGHTS_DIR "/dsarl_invisible.json"); }
 
+// A clock that never advances: decisions take no time, so outcomes cannot
+// depend on how loaded the host is (deadlines have their own tests).
+std::uint64_t frozen_clock(void*) { return 0; }
+const fw::MicrosecondClock kFrozenClock{&frozen_clock, nullptr};
+
 tools::FilRunOptions options(std::uint32_t cases) {
   tools::FilRunOptions o;
+  o.clock = kFrozenClock;
   o.eval.policy = "dsarl_invisible_q16";
   o.eval.count = cases;
   o.eval.progress = false;
@@ -38,7 +44,9 @@ TEST(FirmwareInTheLoop, OutcomesEqualTheInProcessRunCaseByCase) {
   const tools::FilReport r = tools::run_fil(world(), options(kCases), kKernel);
   ASSERT_EQ(r.fil.records.size(), kCases);
   ASSERT_EQ(r.in_process.records.size(), kCases);
-  EXPECT_TRUE(r.mismatched_cases.empty()) << r.mismatched_cases.size() << " cases differ, first " << r.mismatched_cases[0];
+  EXPECT_EQ(r.firmware.deadline_misses, 0u) << "decisions slower than the budget answer with a safe stop";
+  EXPECT_TRUE(r.mismatched_cases.empty()) << r.mismatched_cases.size() << " cases differ, first "
+                                          << (r.mismatched_cases.empty() ? 0u : r.mismatched_cases[0]);
   EXPECT_EQ(r.stats.steps_without_command, 0u);
   EXPECT_EQ(r.stats.bad_commands, 0u);
   EXPECT_EQ(r.firmware.rejected, 0u);
@@ -69,7 +77,7 @@ FaultRun run_with(std::vector<sim::FaultWindow> faults) {
   sim::FilOptions o;
   o.firmware.decision_budget_us = 250000;
   o.faults = std::move(faults);
-  sim::FirmwareInTheLoopPolicy p("fault", kKernel, tools::host_clock(), o);
+  sim::FirmwareInTheLoopPolicy p("fault", kKernel, kFrozenClock, o);
   sim::CrowdWorld w(world());
   (void)sim::run_episode(w, p, sim::Phase::kTest, 0);
   return {p.commands(), p.statuses(), p.firmware().counters(), p.firmware().rejects(), p.stats()};

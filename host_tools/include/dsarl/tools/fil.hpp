@@ -17,6 +17,9 @@ struct FilRunOptions {
   EvalOptions eval;          // phase, cases, gamma, progress (policy: the label)
   sim::FilOptions fil;
   bool compare = true;       // also run the in-process evaluation and compare
+  // The firmware's decision clock; null: the host's steady clock. A test that
+  // must not depend on host timing passes a virtual one.
+  fw::MicrosecondClock clock{nullptr, nullptr};
 };
 
 struct FilReport {
