@@ -201,6 +201,28 @@ inline void load4(const std::int16_t* p, std::int32_t& w01, std::int32_t& w23) {
   w01 = load2(p);
   w23 = load2(p + 2);
 }
+// The hot loop of q16 layers, two activation rows against one int16
+// weight row, eight columns a pass (w != end, (end - w) % 8 == 0):
+// post-indexed loads and SMLALD, 22 instructions per 16 MACs. Written out
+// because gcc 12 spends 3 to 7 more per pass on adds and register moves.
+inline void pass8_int16_2rows(const std::int16_t* w, const std::int16_t* end, const std::int16_t* x0,
+                              const std::int16_t* x1, std::int64_t& a0, std::int64_t& a1) {
+  std::int32_t wv, xv;
+  asm volatile(
+      "1:\n\t"
+      ".rept 4\n\t"
+      "ldr %[wv], [%[w]], #4\n\t"
+      "ldr %[xv], [%[x0]], #4\n\t"
+      "smlald %Q[a0], %R[a0], %[xv], %[wv]\n\t"
+      "ldr %[xv], [%[x1]], #4\n\t"
+      "smlald %Q[a1], %R[a1], %[xv], %[wv]\n\t"
+      ".endr\n\t"
+      "cmp %[w], %[end]\n\t"
+      "bne 1b"
+      : [a0] "+r"(a0), [a1] "+r"(a1), [w] "+r"(w), [x0] "+r"(x0), [x1] "+r"(x1), [wv] "=&r"(wv), [xv] "=&r"(xv)
+      : [end] "r"(end)
+      : "cc", "memory");
+}
 template <bool kInt32Accumulate>
 struct Acc;
 template <>
@@ -222,18 +244,29 @@ template <int kRows, class W, bool kInt32Accumulate>
 inline void dot_rows(const std::int16_t* const* x, const W* w, int cols, std::int64_t* out) {
   using A = Acc<kInt32Accumulate>;
   typename A::T a[kRows] = {};
-  int k = 0;
-  for (; k + 7 < cols; k += 8) {  // two steps per loop pass: fewer compare-and-branch
-    std::int32_t w01, w23, w45, w67;
-    load4(w + k, w01, w23);
-    load4(w + k + 4, w45, w67);
-    for (int r = 0; r < kRows; ++r) {
-      a[r] = A::mac(load2(x[r] + k), w01, a[r]);
-      a[r] = A::mac(load2(x[r] + k + 2), w23, a[r]);
-      a[r] = A::mac(load2(x[r] + k + 4), w45, a[r]);
-      a[r] = A::mac(load2(x[r] + k + 6), w67, a[r]);
+  // Eight columns per loop pass, the activation pointers walking.
+  const std::int16_t* p[kRows];
+  for (int r = 0; r < kRows; ++r) p[r] = x[r];
+  const W* wp = w;
+  const W* const w_end = w + (cols & ~7);
+  if constexpr (kRows == 2 && sizeof(W) == 2 && !kInt32Accumulate) {
+    if (wp != w_end) pass8_int16_2rows(wp, w_end, p[0], p[1], a[0], a[1]);
+  } else {
+    while (wp != w_end) {
+      std::int32_t w01, w23, w45, w67;
+      load4(wp, w01, w23);
+      load4(wp + 4, w45, w67);
+      wp += 8;
+      for (int r = 0; r < kRows; ++r) {
+        a[r] = A::mac(load2(p[r]), w01, a[r]);
+        a[r] = A::mac(load2(p[r] + 2), w23, a[r]);
+        a[r] = A::mac(load2(p[r] + 4), w45, a[r]);
+        a[r] = A::mac(load2(p[r] + 6), w67, a[r]);
+        p[r] += 8;
+      }
     }
   }
+  int k = cols & ~7;
   if (k + 3 < cols) {
     std::int32_t w01, w23;
     load4(w + k, w01, w23);
