@@ -105,8 +105,17 @@ add_executable(dsarl_vcan_tests vcan/socketcan_bus_test.cpp)
 target_link_libraries(dsarl_vcan_tests PRIVATE dsarl_sim GTest::gtest_main)
 dsarl_warnings(dsarl_vcan_tests)
 gtest_discover_tests(dsarl_vcan_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+# The guest runs this build's binaries as they are (sanitized ones with their
+# runtimes); under ASan the lockstep comparison is 12 cases instead of 50,
+# since emulation and the sanitizer multiply (a release decision under TCG
+# already takes ~150 ms on the 2-core development machine).
+if(DSARL_SANITIZE)
+  set(DSARL_VCAN_CASES 12)
+else()
+  set(DSARL_VCAN_CASES 50)
+endif()
 add_test(NAME vcan_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/run_vm_tests.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(vcan_suite PROPERTIES TIMEOUT 1200)
+set_tests_properties(vcan_suite PROPERTIES TIMEOUT 1500 ENVIRONMENT "DSARL_VCAN_CASES=${DSARL_VCAN_CASES}")
 # The same programs with the generated q16 DSARL kernel built in (--kernel
 # generated): no calibration at start-up, which takes a minute under QEMU TCG.
 foreach(program firmware plant)

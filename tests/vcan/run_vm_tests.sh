@@ -15,16 +15,20 @@
 #   tests/dsarl_vcan_tests of one build.
 # env: DSARL_VCAN_CACHE  kernel package cache (default SOURCE_DIR/build/vcan-cache)
 #      DSARL_VCAN_WORK   initramfs and console log (default BIN_DIR/vcan-vm)
-#      DSARL_VCAN_TIMEOUT seconds for the whole VM run (default 900)
+#      DSARL_VCAN_TIMEOUT seconds for the whole VM run (default 1400)
 #      DSARL_VCAN_MODE   auto (default), direct or vm
 #      DSARL_VCAN_CASES  cases of the lockstep comparison (default 50)
+#      DSARL_VCAN_IN_MEMORY=1  also run dsarl-firmware with its kernel quantized at start-up (slow under TCG)
 set -euo pipefail
 
+# All in a function, so bash has read the whole script before it runs any of
+# it (an edit during a run cannot shift what it executes).
+main() {
 bin_dir=$(cd "$1" && pwd)
 src_dir=$(cd "$2" && pwd)
 cache=${DSARL_VCAN_CACHE:-$src_dir/build/vcan-cache}
 work=${DSARL_VCAN_WORK:-$bin_dir/vcan-vm}
-vm_timeout=${DSARL_VCAN_TIMEOUT:-900}
+vm_timeout=${DSARL_VCAN_TIMEOUT:-1400}
 mode=${DSARL_VCAN_MODE:-auto}
 started=$(date +%s)
 
@@ -110,7 +114,7 @@ for m in can-dev vcan can can-raw; do insmod /mods/$m.ko || echo "insmod $m fail
 ip link add dev vcan0 type vcan && ip link set up vcan0
 ip link set lo up
 echo "=== guest up: $(uname -r), $(nproc) cpu"
-DSARL_VCAN_CASES=__CASES__ BIN=/bin WEIGHTS=/weights/dsarl_invisible.json OUT=/out IFACE=vcan0 sh /suite/vcan_suite.sh
+DSARL_VCAN_CASES=__CASES__ DSARL_VCAN_IN_MEMORY=__IN_MEMORY__ BIN=/bin WEIGHTS=/weights/dsarl_invisible.json OUT=/out IFACE=vcan0 sh /suite/vcan_suite.sh
 echo "=== rc=$?"
 for f in /out/*; do
   [ -f "$f" ] || continue
@@ -119,7 +123,7 @@ done
 echo "=== guest done"
 poweroff -f
 INIT
-sed -i "s/__CASES__/${DSARL_VCAN_CASES:-50}/" "$root/init"
+sed -i "s/__CASES__/${DSARL_VCAN_CASES:-50}/; s/__IN_MEMORY__/${DSARL_VCAN_IN_MEMORY:-}/" "$root/init"
 chmod +x "$root/init"
 (cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1 >"$work/initrd.gz")
 
@@ -146,3 +150,5 @@ fi
 ((rc == 0 && hrc == 0)) && result=0 || result=1
 echo "vcan summary: $( ((result == 0)) && echo PASS || echo FAIL ), kernel $kv under QEMU TCG, suite rc=$rc, host checks rc=$hrc, ${elapsed} s"
 exit $result
+}
+main "$@"

@@ -17,8 +17,8 @@ fail() { now=$(date +%s); echo "--- FAIL $1 ($((now - mark)) s)"; mark=$now; fai
 check() { if [ "$1" -eq 0 ]; then pass "$2"; else fail "$2"; fi; }
 prog() { for d in "$BIN" "$BIN/host_tools" "$BIN/tests"; do [ -x "$d/$1" ] && { echo "$d/$1"; return; }; done; echo "missing-$1"; }
 # The programs with the generated q16 kernel built in: under emulation,
-# quantizing at start-up (dsarl-firmware's default) takes a minute a process.
-# Test 2 runs dsarl-firmware itself, the kernel quantized in memory.
+# quantizing at start-up (dsarl-firmware's default) takes one to two minutes
+# a process. DSARL_VCAN_IN_MEMORY=1: test 2 runs dsarl-firmware itself.
 FW=$(prog dsarl_vcan_firmware); PLANT=$(prog dsarl_vcan_plant); GTEST=$(prog dsarl_vcan_tests)
 KERNEL="--policy $WEIGHTS --kernel generated"
 BUS="--bus socketcan:$IFACE"
@@ -58,7 +58,7 @@ check $? "gtest: SocketCAN bus (round trip, filters, FD, timestamps, error frame
 
 # 2. can-utils as the plant: a hand-built snapshot (PROTOCOL.md) is answered.
 FW_GENERATED=$FW; KERNEL_GENERATED=$KERNEL
-FW=$(prog dsarl-firmware); KERNEL="--policy $WEIGHTS --calibration-episodes 1"
+if [ -n "${DSARL_VCAN_IN_MEMORY:-}" ]; then FW=$(prog dsarl-firmware); KERNEL="--policy $WEIGHTS --calibration-episodes 1"; fi
 start_fw 1
 wait_fw 1
 candump -L -n 1 -T 60000 "$IFACE,021:7FF" >"$T/answer.txt" &
@@ -168,6 +168,20 @@ echo "answered $answered of the plant's $steps snapshots; commands sent / safe: 
 policy=$(echo "$sent" | awk '{print $1 - $2}')
 [ $rc -eq 0 ] && identical 6 3 && [ "$answered" = "$steps" ] && [ "$policy" = "$steps" ] && [ "${rejected:-0}" -gt 0 ] && [ "${periods:-0}" -ge 8 ]
 check $? "cangen flood: only the plant's snapshots answered (garbage refused), the period kept, the next 3 cases identical"
+
+# 8. Real-time mode: the plant on wall-clock periods (1 s, far above a
+#    decision here) until SIGTERM; it reports what it sent and received.
+start_fw 8 --period-ms 1000
+wait_fw 8
+"$PLANT" $BUS --node 8 $KERNEL --realtime --period-ms 1000 --periods 100000 >"$T/plant8.txt" 2>&1 &
+p8=$!
+sleep 8
+kill -TERM $p8; wait $p8; rc=$?
+stop_fw 8; rf=$?
+cat "$T/plant8.txt"
+answered=$(sed -n 's/.* \([0-9]*\) answering their snapshot.*/\1/p' "$T/plant8.txt")
+[ $rc -eq 130 ] && [ $rf -eq 0 ] && [ "${answered:-0}" -gt 0 ]
+check $? "real-time plant and firmware: snapshots answered; SIGTERM stops both cleanly (plant 130, firmware 0)"
 
 rm -rf "$T"
 echo "vcan suite: $passed passed, $failed failed"
