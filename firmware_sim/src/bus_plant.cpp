@@ -114,7 +114,8 @@ BusPlantRealtimeReport run_bus_plant_realtime(const WorldConfig& config, Bus& bu
   std::uint16_t sequence = 0;
   std::vector<can::Frame> frames(can::kMaxSnapshotHumans + 4);
   const double t0 = o.start_s > 0 ? o.start_s : monotonic_now_s() + 0.05;
-  for (int k = 0; k < o.periods; ++k) {
+  int k = 0;
+  for (; k < o.periods; ++k) {
     if (o.plant.stop && o.plant.stop->load()) break;
     const double deadline = t0 + k * o.period_s;
     sleep_until_monotonic(deadline);
@@ -156,7 +157,7 @@ BusPlantRealtimeReport run_bus_plant_realtime(const WorldConfig& config, Bus& bu
       velocity = command_velocity(c);
     }
   }
-  report.periods = o.periods;
+  report.periods = k;  // fewer than asked when stopped by a signal
   return report;
 }
 
