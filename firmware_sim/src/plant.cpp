@@ -1,5 +1,6 @@
 #include "dsarl/sim/plant.hpp"
 
+#include <array>
 #include <cmath>
 
 namespace dsarl::sim {
@@ -30,9 +31,10 @@ struct Assembled {
 };
 
 Assembled assemble(const can::Snapshot& s) {
-  static can::Frame frames[can::kMaxSnapshotHumans + 4];
+  // Local, not static: the bus plant runs this reference in its own thread.
+  std::array<can::Frame, can::kMaxSnapshotHumans + 4> frames;
   Assembled a;
-  const int n = can::encode_snapshot(0, s, false, frames, static_cast<int>(sizeof(frames) / sizeof(frames[0])));
+  const int n = can::encode_snapshot(0, s, false, frames.data(), static_cast<int>(frames.size()));
   if (n < 0) return a;
   can::SnapshotAssembler<> assembler(0);
   for (int i = 0; i < n; ++i) {
