@@ -13,13 +13,6 @@ std::uint64_t steady_now_us(void* /*context*/) {
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
-
 void add(can::RejectCounters& a, const can::RejectCounters& b) {
   a.crc = static_cast<std::uint8_t>(a.crc + b.crc);
   a.sequence = static_cast<std::uint8_t>(a.sequence + b.sequence);
@@ -32,6 +25,17 @@ void add(can::RejectCounters& a, const can::RejectCounters& b) {
 }
 
 }  // namespace
+
+Spread spread_of(std::vector<double> v) {
+  Spread s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))]; };
+  s.median = at(0.5);
+  s.p99 = at(0.99);
+  s.max = v.back();
+  return s;
+}
 
 fw::MicrosecondClock host_clock() { return {&steady_now_us, nullptr}; }
 
@@ -103,9 +107,10 @@ FilReport run_fil(const sim::WorldConfig& config, const FilRunOptions& options, 
   report.fil = run_eval(config, fil_eval);
   collecting->flush();
   report.stats = fil_policy->stats();
-  report.decision_us_median = percentile(report.stats.decision_us, 0.5);
-  report.decision_us_p99 = percentile(report.stats.decision_us, 0.99);
-  report.decision_us_max = percentile(report.stats.decision_us, 1.0);
+  const Spread decision = spread_of(report.stats.decision_us);
+  report.decision_us_median = decision.median;
+  report.decision_us_p99 = decision.p99;
+  report.decision_us_max = decision.max;
 
   if (options.compare) {
     EvalOptions in_eval = options.eval;

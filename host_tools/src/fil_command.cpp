@@ -80,20 +80,6 @@ nlohmann::json rejects_json(const can::RejectCounters& r) {
           {"range", r.range},   {"malformed", r.malformed}, {"overrun", r.overrun}, {"truncated_tracks", r.truncated_tracks}};
 }
 
-struct Spread {
-  double median = 0, p99 = 0, max = 0;
-};
-Spread spread(std::vector<double> v) {
-  Spread s;
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto at = [&](double p) { return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5))]; };
-  s.median = at(0.5);
-  s.p99 = at(0.99);
-  s.max = v.back();
-  return s;
-}
-
 }  // namespace
 
 static int run_realtime_command(const FilCommand& c, const FilRunOptions& o, const sim::WorldConfig& config, fw::DecisionKernel kernel) {
@@ -118,8 +104,8 @@ static int run_realtime_command(const FilCommand& c, const FilRunOptions& o, con
     std::fprintf(stderr, "[fil realtime] %d periods of %.0f ms: %.0f s\n", ro.periods, ro.period_s * 1e3, ro.periods * ro.period_s);
   }
   const sim::RealtimeReport r = sim::run_realtime(config, ro, kernel, host_clock());
-  const Spread lat = spread(r.commit_to_command_us), pl = spread(r.plant_lateness_us), fl = spread(r.firmware_lateness_us),
-               dec = spread(r.decision_us);
+  const Spread lat = spread_of(r.commit_to_command_us), pl = spread_of(r.plant_lateness_us), fl = spread_of(r.firmware_lateness_us),
+               dec = spread_of(r.decision_us);
   std::printf("%s [%s, real-time, %s frames, node %d]: %d periods of %.0f ms, %d episodes finished\n", c.policy.c_str(),
               c.engine.c_str(), c.fd ? "CAN FD" : "classic CAN", c.node, r.periods, ro.period_s * 1e3, r.episodes_finished);
   std::printf("snapshots sent %llu, commands received %llu, answered %zu; firmware: %u missed periods, %u deadline misses, %u rejected\n",

@@ -38,6 +38,12 @@ FilReport run_fil(const sim::WorldConfig& config, const FilRunOptions& options, 
 // Two episode records equal in everything the table reads.
 bool same_episode(const sim::EpisodeRecord& a, const sim::EpisodeRecord& b);
 
+// Median, p99 (nearest rank) and max of a sample; zeros when empty.
+struct Spread {
+  double median = 0.0, p99 = 0.0, max = 0.0;
+};
+Spread spread_of(std::vector<double> samples);
+
 // A steady_clock microsecond clock for the firmware's decision timing.
 fw::MicrosecondClock host_clock();
 
