@@ -5,12 +5,14 @@
 # trajectory figure, and the shipped DSARL model through the codegen: the
 # generated q16 and q8w16 kernels with their reports, the fixed-point engine's
 # agreement with the float policy, its table row, and the firmware in the
-# loop over the CAN protocol (bus log, decoded log, figure). Outputs go to out/.
+# loop over the CAN protocol, built with the q16 kernel just generated (bus
+# log, decoded log, figure). Outputs go to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 bash .ci/deps.sh
-cmake --preset release >/dev/null
+# dsarl-fil is built later, around the kernel this run generates.
+cmake --preset release -DDSARL_FIL_KERNEL= >/dev/null
 cmake --build --preset release
 
 dsarl=build/release/host_tools/dsarl
@@ -37,11 +39,17 @@ for engine in float q16; do
   echo
   "$dsarl" eval --policy "$model" --engine "$engine" --cases 500 --json "out/dsarl_invisible_${engine}.json"
 done
-# Firmware in the loop: the same q16 kernel inside the firmware core, fed
-# by the plant over the in-process CAN bus (lockstep), compared case by case
-# with the in-process run at the frames' quantization; every frame logged.
+# Firmware in the loop: the firmware built with the generated q16 kernel
+# (out/generated/dsarl_invisible_q16.cpp), fed by the plant over the
+# in-process CAN bus (lockstep), compared case by case with the in-process
+# run of the same weights quantized in memory, at the frames' quantization;
+# every frame logged.
+kernel="$PWD/out/generated/dsarl_invisible_q16"
 echo
-"$dsarl" fil --policy "$model" --engine q16 --cases 500 --log out/fil_bus.log --figure out/fil_case0.svg \
+echo "building the firmware (dsarl-fil) with the generated kernel $kernel.cpp"
+cmake --preset release -DDSARL_FIL_KERNEL="$kernel" >/dev/null
+cmake --build --preset release --target dsarl-fil
+build/release/host_tools/dsarl-fil --policy "$model" --cases 500 --log out/fil_bus.log --figure out/fil_case0.svg \
   --json out/fil_dsarl_invisible.json
 "$dsarl" decode out/fil_bus.log > out/fil_bus_decoded.txt
 echo "decoded bus log: out/fil_bus_decoded.txt; summary:"

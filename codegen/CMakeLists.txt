@@ -29,7 +29,14 @@ function(dsarl_generated_kernel target)
     DEPENDS dsarl ${G_WEIGHTS}
     COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
     VERBATIM)
-  add_library(${target} STATIC ${dir}/${G_NAME}.cpp)
+  dsarl_kernel_library(${target} ${dir}/${G_NAME}.cpp)
+endfunction()
+
+# dsarl_kernel_library(<target> <generated .cpp>): a generated kernel as a
+# static library; its header is next to the source.
+function(dsarl_kernel_library target source)
+  get_filename_component(dir ${source} DIRECTORY)
+  add_library(${target} STATIC ${source})
   target_include_directories(${target} PUBLIC ${dir})
   target_link_libraries(${target} PUBLIC dsarl_runtime)
   # As on a board: no exceptions, no RTTI in the generated kernel.

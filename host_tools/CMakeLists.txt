@@ -42,3 +42,30 @@ dsarl_warnings(dsarl-firmware)
 add_executable(dsarl-plant src/plant_main.cpp src/process_kernel.cpp)
 target_link_libraries(dsarl-plant PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11)
 dsarl_warnings(dsarl-plant)
+
+# dsarl_fil_program(<target> KERNEL <library> NAME <id>)
+# Firmware in the loop with a generated kernel built in: KERNEL is a library
+# holding dsarl_generated::<id> (dsarl_generated_kernel() or dsarl_kernel_library()).
+set(DSARL_HOST_TOOLS_SRC ${CMAKE_CURRENT_SOURCE_DIR}/src CACHE INTERNAL "")
+function(dsarl_fil_program target)
+  cmake_parse_arguments(F "" "KERNEL;NAME" "" ${ARGN})
+  add_executable(${target} ${DSARL_HOST_TOOLS_SRC}/fil_main.cpp ${DSARL_HOST_TOOLS_SRC}/fil_command.cpp)
+  target_include_directories(${target} PRIVATE ${DSARL_HOST_TOOLS_SRC})
+  target_link_libraries(${target} PRIVATE dsarl_tools dsarl_codegen CLI11::CLI11 ${F_KERNEL})
+  target_compile_definitions(${target} PRIVATE DSARL_GENERATED_KERNEL_HEADER="${F_NAME}.hpp"
+    DSARL_GENERATED_KERNEL_NAMESPACE=dsarl_generated::${F_NAME} DSARL_GENERATED_KERNEL_NAME="${F_NAME}")
+  dsarl_warnings(${target})
+endfunction()
+
+# The main job generates a kernel (`dsarl codegen WEIGHTS --out DIR`), then
+# configures with -DDSARL_FIL_KERNEL=DIR/<id> and builds dsarl-fil around it.
+set(DSARL_FIL_KERNEL "" CACHE FILEPATH "generated kernel to build dsarl-fil with: DIR/<id>, the path of <id>.cpp without .cpp")
+if(DSARL_FIL_KERNEL)
+  if(NOT EXISTS ${DSARL_FIL_KERNEL}.cpp OR NOT EXISTS ${DSARL_FIL_KERNEL}.hpp)
+    message(FATAL_ERROR "DSARL_FIL_KERNEL=${DSARL_FIL_KERNEL}: ${DSARL_FIL_KERNEL}.cpp/.hpp not found; generate them first: "
+                        "dsarl codegen WEIGHTS --out DIR (then DSARL_FIL_KERNEL=DIR/<name>)")
+  endif()
+  get_filename_component(fil_kernel_name ${DSARL_FIL_KERNEL} NAME)
+  dsarl_kernel_library(dsarl_fil_kernel ${DSARL_FIL_KERNEL}.cpp)
+  dsarl_fil_program(dsarl-fil KERNEL dsarl_fil_kernel NAME ${fil_kernel_name})
+endif()

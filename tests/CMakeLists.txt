@@ -34,6 +34,10 @@ add_dependencies(dsarl_cli_tests dsarl)
 if(Torch_FOUND)
   target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_HAVE_TORCH=1)
 endif()
+# dsarl-fil built around the test kernel below, run by the CLI tests.
+dsarl_fil_program(dsarl_test_fil KERNEL dsarl_test_kernel_dsarl_q16 NAME dsarl_invisible_q16)
+target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_FIL_PROGRAM="$<TARGET_FILE:dsarl_test_fil>")
+add_dependencies(dsarl_cli_tests dsarl_test_fil)
 dsarl_warnings(dsarl_cli_tests)
 gtest_discover_tests(dsarl_cli_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 

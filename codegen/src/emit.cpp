@@ -153,6 +153,8 @@ std::string generated_header(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << "inline constexpr const char* kModelFingerprint = \"" << opt.fingerprint << "\";\n"
     << "inline constexpr const char* kPrecision = \"" << to_string(qp.precision) << "\";\n"
     << "inline constexpr int kMaxHumans = " << qp.policy.max_humans << ";  // more seen: the nearest kMaxHumans\n"
+    << "inline constexpr unsigned kCalibrationEpisodes = " << qp.calibration.options.episodes
+    << ";  // `dsarl codegen --calibration-episodes`\n"
     << "inline constexpr int kActionCount = " << qp.policy.actions.count << ";\n"
     << "inline constexpr int kInputDim = " << qp.policy.net.input_dim << ";\n\n"
     << "// The tables (for tests and tools; the board only needs decide()).\n"

@@ -114,8 +114,9 @@ FilReport run_fil(const sim::WorldConfig& config, const FilRunOptions& options, 
 
   if (options.compare) {
     EvalOptions in_eval = options.eval;
-    in_eval.policy_factory = [kernel, label]() -> std::unique_ptr<sim::RobotPolicy> {
-      return std::make_unique<sim::BusQuantizedPolicy>(label + " [in-process]", kernel);
+    const fw::DecisionKernel reference = options.reference.decide ? options.reference : kernel;
+    in_eval.policy_factory = [reference, label]() -> std::unique_ptr<sim::RobotPolicy> {
+      return std::make_unique<sim::BusQuantizedPolicy>(label + " [in-process]", reference);
     };
     report.in_process = run_eval(config, in_eval);
     for (std::size_t i = 0; i < report.fil.records.size(); ++i) {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dsarl/codegen/compare.hpp"
+#include "dsarl/codegen/emit.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/sim/candump_log.hpp"
@@ -42,12 +43,24 @@ struct FilCommand {
   std::uint32_t budget_us = 250000;
   std::uint32_t max_age_ms = 150;
   std::uint32_t safe_stop_periods = 2;
+  bool has_built_in = false;
+  BuiltInKernel built_in{};
 };
 
 namespace {
 
 void decide_with_engine(void* context, const q::Observation& o, q::Decision& d) {
   static_cast<codegen::DecisionEngine*>(context)->decide(o, d);
+}
+
+void decide_built_in(void* context, const q::Observation& o, q::Decision& d) {
+  static_cast<const BuiltInKernel*>(context)->decide(o, d);
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument("--policy " + path + ": cannot open");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 // KIND@STEP or KIND@STEP+COUNT, e.g. drop@10+3.
@@ -138,16 +151,11 @@ static int run_realtime_command(const FilCommand& c, const FilRunOptions& o, con
   return 0;
 }
 
-std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
-  auto c = std::make_shared<FilCommand>();
-  CLI::App* f = app.add_subcommand(
-      "fil", "firmware in the loop: the firmware core and the plant over the in-process CAN bus (lockstep), compared "
-             "case by case with the in-process evaluation of the same kernel at the frames' quantization");
+namespace {
+
+// Every option but the kernel's own (--engine, --max-humans, --calibration-episodes).
+void add_run_options(CLI::App* f, FilCommand* c) {
   c->app = f;
-  f->add_option("--policy", c->policy, "weights file (weights/NAME.json, SARL or DSARL)")->required();
-  f->add_option("--engine", c->engine, "fixed-point kernel, quantized in memory exactly as `dsarl codegen` does")
-      ->check(CLI::IsMember({"q16", "q8w16"}))
-      ->capture_default_str();
   f->add_option("--phase", c->phase, "case set: test, val or train")->check(CLI::IsMember({"test", "val", "train"}))->capture_default_str();
   f->add_option("--first", c->first, "index of the first case")->capture_default_str();
   f->add_option("--cases", c->count, "number of cases")->check(CLI::Range(1u, 1000000u))->capture_default_str();
@@ -163,12 +171,6 @@ std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
   f->add_option("--safe-stop-after", c->safe_stop_periods, "firmware: missed periods before safe-stop")
       ->check(CLI::Range(1u, 100u))
       ->capture_default_str();
-  f->add_option("--max-humans", c->max_humans, "humans the kernel values (nearest first)")
-      ->check(CLI::Range(1, q::kObservationCapacity))
-      ->capture_default_str();
-  f->add_option("--calibration-episodes", c->calibration.episodes, "training episodes to calibrate on")
-      ->check(CLI::Range(1u, 10000u))
-      ->capture_default_str();
   f->add_flag("--no-compare", c->no_compare, "skip the in-process run");
   f->add_option("--log", c->log, "write every frame on the bus to this file, candump -L format (interface vcan0, virtual time)");
   f->add_flag("--realtime", c->realtime,
@@ -180,6 +182,41 @@ std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
   f->add_option("--figure", c->figure, "draw the first case, driven over the bus, to this SVG file");
   f->add_option("--json", c->json, "write summaries, mismatches and bus figures to this JSON file");
   f->add_flag("--quiet", c->quiet, "no progress line");
+}
+
+}  // namespace
+
+std::shared_ptr<FilCommand> add_fil_command(CLI::App& app) {
+  auto c = std::make_shared<FilCommand>();
+  CLI::App* f = app.add_subcommand(
+      "fil", "firmware in the loop: the firmware core and the plant over the in-process CAN bus (lockstep), compared "
+             "case by case with the in-process evaluation of the same kernel at the frames' quantization");
+  f->add_option("--policy", c->policy, "weights file (weights/NAME.json, SARL or DSARL)")->required();
+  f->add_option("--engine", c->engine, "fixed-point kernel, quantized in memory exactly as `dsarl codegen` does")
+      ->check(CLI::IsMember({"q16", "q8w16"}))
+      ->capture_default_str();
+  f->add_option("--max-humans", c->max_humans, "humans the kernel values (nearest first)")
+      ->check(CLI::Range(1, q::kObservationCapacity))
+      ->capture_default_str();
+  f->add_option("--calibration-episodes", c->calibration.episodes, "training episodes to calibrate on")
+      ->check(CLI::Range(1u, 10000u))
+      ->capture_default_str();
+  add_run_options(f, c.get());
+  return c;
+}
+
+std::shared_ptr<FilCommand> add_fil_options(CLI::App& app, const BuiltInKernel& kernel) {
+  auto c = std::make_shared<FilCommand>();
+  c->has_built_in = true;
+  c->built_in = kernel;
+  c->engine = kernel.precision;
+  c->max_humans = kernel.max_humans;
+  c->calibration.episodes = kernel.calibration_episodes;
+  app.add_option("--policy", c->policy,
+                 std::string("the weights file the built-in kernel was generated from (fingerprint ") + kernel.fingerprint +
+                     "); the in-process reference quantizes it in memory")
+      ->required();
+  add_run_options(&app, c.get());
   return c;
 }
 
@@ -204,9 +241,27 @@ int run_fil_command(const FilCommand& c) {
   const model::Model m = model::load_model(c.policy);
   const sim::WorldConfig config = default_world(c.policy);
   o.fil.period_s = config.time_step;
+  if (c.has_built_in) {
+    const std::string fingerprint = codegen::fingerprint_of(file_bytes(c.policy));
+    if (fingerprint != c.built_in.fingerprint) {
+      throw std::invalid_argument("--policy " + c.policy + " (fingerprint " + fingerprint + ") is not the weights file this program's kernel " +
+                                  c.built_in.name + " was generated from (fingerprint " + c.built_in.fingerprint +
+                                  "); pass that file, or regenerate the kernel from this one and rebuild");
+    }
+  }
   auto tables = codegen::quantize_in_memory(m, codegen::parse_precision(c.engine), c.calibration, c.max_humans);
   auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
-  const fw::DecisionKernel kernel{&decide_with_engine, engine.get()};
+  const fw::DecisionKernel in_memory{&decide_with_engine, engine.get()};
+  // With a built-in kernel the firmware runs the generated code and the
+  // in-process reference the in-memory tables.
+  const fw::DecisionKernel kernel =
+      c.has_built_in ? fw::DecisionKernel{&decide_built_in, const_cast<BuiltInKernel*>(&c.built_in)} : in_memory;
+  o.reference = in_memory;
+  if (c.has_built_in) {
+    std::printf("firmware kernel: dsarl_generated::%s (%s, generated from fingerprint %s, compiled into this program); "
+                "in-process reference: %s quantized in memory\n",
+                c.built_in.name, c.built_in.precision, c.built_in.fingerprint, c.policy.c_str());
+  }
 
   if (c.realtime) return run_realtime_command(c, o, config, kernel);
   std::unique_ptr<sim::CandumpLogWriter> log;
@@ -267,6 +322,7 @@ int run_fil_command(const FilCommand& c) {
     j["policy"] = c.policy;
     j["engine"] = c.engine;
     j["cases"] = c.count;
+    j["firmware_kernel"] = c.has_built_in ? std::string("generated: dsarl_generated::") + c.built_in.name : std::string("in-memory");
     j["fil"] = to_json(r.fil);
     if (o.compare) j["in_process"] = to_json(r.in_process);
     j["mismatched_cases"] = r.mismatched_cases;

@@ -24,8 +24,8 @@ struct CliRun {
   std::string output;  // stdout and stderr together
 };
 
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(DSARL_CLI) + " " + args + " 2>&1";
+CliRun run_program(const std::string& program, const std::string& args) {
+  const std::string cmd = program + " " + args + " 2>&1";
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;
@@ -36,6 +36,8 @@ CliRun run(const std::string& args) {
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;  // -1: killed by a signal (a crash)
   return r;
 }
+
+CliRun run(const std::string& args) { return run_program(DSARL_CLI, args); }
 
 std::filesystem::path temp_dir() {
   static const std::filesystem::path d = [] {
@@ -317,4 +319,34 @@ TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
   expect_usage_error("eval --policy orca --engine q16 --cases 1", "--engine");
   expect_usage_error("eval --policy " + weights_file("sarl_invisible.json") + " --engine q16 --lookahead oracle --cases 1",
                      "constant velocity");
+}
+
+// dsarl-fil, built around a generated kernel (here the test build's
+// dsarl_invisible_q16), runs that code in the firmware and checks it case by
+// case against the same weights quantized in memory.
+TEST(CliFil, GeneratedKernelInTheFirmwareMatchesTheInMemoryQuantization) {
+  const auto json = temp_dir() / "fil_generated.json";
+  const CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --cases 8 --quiet --json " +
+                                                      json.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("firmware kernel: dsarl_generated::dsarl_invisible_q16"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("case by case: 8 of 8 identical"), std::string::npos) << r.output;
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("firmware_kernel"), "generated: dsarl_generated::dsarl_invisible_q16");
+  EXPECT_TRUE(j.at("mismatched_cases").empty());
+  EXPECT_EQ(j.at("fil").at("cases").size(), 8u);
+}
+
+TEST(CliFil, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
+  CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("sarl_invisible.json") + " --cases 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"), std::string::npos)
+      << r.output;
+  r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --engine q8w16");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--engine"), std::string::npos) << r.output;
+  r = run_program(DSARL_FIL_PROGRAM, "--policy " + (temp_dir() / "missing.json").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("missing.json"), std::string::npos) << r.output;
 }

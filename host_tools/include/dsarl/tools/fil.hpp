@@ -20,6 +20,8 @@ struct FilRunOptions {
   // The firmware's decision clock; null: the host's steady clock. A test that
   // must not depend on host timing passes a virtual one.
   fw::MicrosecondClock clock{nullptr, nullptr};
+  // The in-process run's kernel; null: the firmware's own.
+  fw::DecisionKernel reference{nullptr, nullptr};
 };
 
 struct FilReport {
