@@ -110,6 +110,50 @@ TEST(Model, BadFilesGiveOneLineErrorsNamingTheField) {
   for (const std::string& msg : {e}) EXPECT_EQ(msg.find('\n'), std::string::npos);
 }
 
+std::string parse_error(const nlohmann::json& j) {
+  try {
+    parse_model(j.dump(), "bytes");
+  } catch (const ModelError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Inputs the loader once turned into undefined behaviour (found reading it
+// for the libFuzzer target): now each is a ModelError naming the field.
+TEST(Model, ParseModelRejectsWhatWasUndefinedBehaviour) {
+  const nlohmann::json good = to_json(make(PolicyKind::kDsarl));
+  nlohmann::json j = good;
+  j["architecture"]["local_map"]["cell_num"] = 1000000;  // cell_num^2 * channels overflowed int in input_dim()
+  EXPECT_NE(parse_error(j).find("bytes: architecture.local_map.cell_num: must be in [1, 16]"), std::string::npos);
+  j = good;
+  j["provenance"]["seed"] = 1e300;  // a double to uint64_t out of range
+  EXPECT_NE(parse_error(j).find("bytes: provenance.seed: must be a non-negative integer"), std::string::npos);
+  j = good;
+  j["tensors"]["mlp3.6.bias"]["data"] = {1e300};  // a double to float out of range
+  EXPECT_NE(parse_error(j).find("tensors.mlp3.6.bias.data: values must be finite"), std::string::npos) << parse_error(j);
+  EXPECT_NE(parse_error(nlohmann::json::array()).find("bytes: weights file: must be a JSON object"), std::string::npos);
+  // A number beyond double: nlohmann throws out_of_range, not parse_error (the fuzzer's first finding).
+  std::string text = good.dump();
+  text.replace(text.find("\"gamma\":0.9"), 11, "\"gamma\":1e400");
+  try {
+    parse_model(text, "bytes");
+    ADD_FAILURE() << "1e400 loaded";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("bytes: not valid JSON ([json.exception.out_of_range.406]"), std::string::npos) << e.what();
+  }
+}
+
+// The libFuzzer target's seeds (tests/fuzz/corpus/weights): the valid ones
+// load through the same parser as load_model, so the fuzzer starts deep.
+TEST(Model, FuzzSeedCorpusLoads) {
+  for (const char* name : {"cadrl", "lstm_rl", "sarl", "dsarl"}) {
+    const std::string path = std::string(DSARL_TEST_DATA_DIR "/../fuzz/corpus/weights/") + name + ".json";
+    EXPECT_EQ(to_string(load_model(path).arch.kind), std::string(name)) << path;
+  }
+  EXPECT_THROW(load_model(DSARL_TEST_DATA_DIR "/../fuzz/corpus/weights/bad_shape.json"), ModelError);
+}
+
 TEST(ValueNetwork, AttentionWeightsAreADistribution) {
   const Model m = make(PolicyKind::kDsarl);
   ValueNetwork net(m);

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -150,17 +152,18 @@ std::string shape_str(const std::vector<int>& s) {
   return out + "]";
 }
 
+void validate_local_map(const LocalMapSpec& s) {
+  if (s.cell_num < 1 || s.cell_num > kMaxCellNum) throw ModelError("architecture.local_map.cell_num: must be in [1, 16]");
+  if (!(s.cell_size > 0.0 && s.cell_size <= 10.0)) throw ModelError("architecture.local_map.cell_size: must be in (0, 10]");
+  if (s.channels != 1 && s.channels != 3) throw ModelError("architecture.local_map.channels: must be 1 or 3");
+}
+
 }  // namespace
 
 void validate(const Model& m) {
   if (!m.actions.valid()) throw ModelError("action_space: speed_samples must be in [1, 16] and rotation_samples in [1, 64]");
   if (!(m.gamma > 0.0 && m.gamma <= 1.0)) throw ModelError("gamma: must be in (0, 1]");
-  if (m.arch.with_local_map) {
-    const LocalMapSpec& s = m.arch.local_map;
-    if (s.cell_num < 1 || s.cell_num > 16) throw ModelError("architecture.local_map.cell_num: must be in [1, 16]");
-    if (!(s.cell_size > 0.0 && s.cell_size <= 10.0)) throw ModelError("architecture.local_map.cell_size: must be in (0, 10]");
-    if (s.channels != 1 && s.channels != 3) throw ModelError("architecture.local_map.channels: must be 1 or 3");
-  }
+  if (m.arch.with_local_map) validate_local_map(m.arch.local_map);
   if ((m.arch.kind == PolicyKind::kCadrl || m.arch.kind == PolicyKind::kLstmRl) && m.arch.with_local_map) {
     throw ModelError("architecture.with_local_map: only sarl and dsarl use local maps");
   }
@@ -319,6 +322,7 @@ Model from_json(const json& j) {
     m.arch.local_map.cell_num = int_field(lm, "cell_num", w + "local_map.");
     m.arch.local_map.cell_size = num_field(lm, "cell_size", w + "local_map.");
     m.arch.local_map.channels = int_field(lm, "channels", w + "local_map.");
+    validate_local_map(m.arch.local_map);  // before input_dim(), whose cell_num^2 * channels must not overflow
   }
   switch (m.arch.kind) {
     case PolicyKind::kCadrl: m.arch.mlp = dims_field(a, "mlp", w); break;
@@ -361,7 +365,10 @@ Model from_json(const json& j) {
     if (!p.is_object()) throw ModelError("provenance: must be an object");
     m.provenance.source = p.value("source", "");
     m.provenance.trainer_version = p.value("trainer_version", "");
-    m.provenance.seed = p.value("seed", std::uint64_t{0});
+    if (p.contains("seed")) {  // get<uint64_t> of a float or negative number would be a bad (even undefined) cast
+      if (!p.at("seed").is_number_unsigned()) throw ModelError("provenance.seed: must be a non-negative integer");
+      m.provenance.seed = p.at("seed").get<std::uint64_t>();
+    }
     if (p.contains("schedule")) m.provenance.schedule = p.at("schedule").dump();
     m.provenance.wall_seconds = p.value("wall_seconds", 0.0);
     m.provenance.created = p.value("created", "");
@@ -385,7 +392,11 @@ Model from_json(const json& j) {
     x.data.reserve(data.size());
     for (const json& v : data) {
       if (!v.is_number()) throw ModelError(where + "data: must be an array of numbers");
-      x.data.push_back(static_cast<float>(v.get<double>()));
+      const double d = v.get<double>();
+      if (!(std::fabs(d) <= static_cast<double>(std::numeric_limits<float>::max()))) {
+        throw ModelError(where + "data: values must be finite and within float32 range");
+      }
+      x.data.push_back(static_cast<float>(d));
     }
     m.tensors[it.key()] = std::move(x);
   }
@@ -408,20 +419,29 @@ void save_model(const std::string& path, const Model& m) {
 }
 
 Model load_model(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open weights file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ModelError(path + ": read failed");
+  return parse_model(text.str(), path);
+}
+
+Model parse_model(std::string_view text, const std::string& origin) {
   json j;
   try {
-    j = json::parse(in);
+    j = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    throw ModelError(path + ": not valid JSON, the file may be truncated (" + std::string(e.what()) + ")");
+    throw ModelError(origin + ": not valid JSON, the file may be truncated (" + std::string(e.what()) + ")");
+  } catch (const json::exception& e) {  // out_of_range.406: a number beyond double, e.g. 1e400 (found by the fuzzer)
+    throw ModelError(origin + ": not valid JSON (" + std::string(e.what()) + ")");
   }
   try {
     return from_json(j);
   } catch (const ModelError& e) {
-    throw ModelError(path + ": " + e.what());
+    throw ModelError(origin + ": " + e.what());
   } catch (const json::exception& e) {
-    throw ModelError(path + ": " + e.what());
+    throw ModelError(origin + ": " + e.what());
   }
 }
 

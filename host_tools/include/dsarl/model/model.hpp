@@ -7,6 +7,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -91,5 +92,8 @@ nlohmann::json to_json(const Model& m);
 Model from_json(const nlohmann::json& j);  // validates
 void save_model(const std::string& path, const Model& m);  // writes atomically (temp file + rename)
 Model load_model(const std::string& path);                 // one-line ModelError naming the file and field
+// The one parser of weights files (load_model reads the file and calls it; the
+// fuzz target feeds it bytes): any bad input is a ModelError "origin: field: why".
+Model parse_model(std::string_view text, const std::string& origin);
 
 }  // namespace dsarl::model
