@@ -10,6 +10,7 @@ packages=(
   libtorch-dev libopenblas0-pthread python3-torch
   python3-can can-utils
   qemu-system-x86 busybox-static cpio
+  clang libclang-rt-14-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib qemu-system-arm
 )
 

@@ -133,16 +133,9 @@ foreach(program firmware plant)
 endforeach()
 
 # The fuzz target's invariants (no crash/UB, no motion without an accepted
-# snapshot) on deterministic random inputs; with clang, also the libFuzzer
-# target: build/<preset>/tests/dsarl_fuzz_firmware_frames -max_total_time=60 CORPUS_DIR
+# snapshot) on deterministic random inputs. The libFuzzer targets themselves
+# build with clang in preset fuzz (tests/fuzz/CMakeLists.txt).
 add_executable(dsarl_fuzz_stress_tests fuzz/firmware_frames_stress_test.cpp fuzz/firmware_frames_fuzz.cpp)
 target_link_libraries(dsarl_fuzz_stress_tests PRIVATE dsarl_runtime GTest::gtest_main)
 dsarl_warnings(dsarl_fuzz_stress_tests)
 gtest_discover_tests(dsarl_fuzz_stress_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
-if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  add_executable(dsarl_fuzz_firmware_frames fuzz/libfuzzer_main.cpp fuzz/firmware_frames_fuzz.cpp)
-  target_link_libraries(dsarl_fuzz_firmware_frames PRIVATE dsarl_runtime)
-  target_compile_options(dsarl_fuzz_firmware_frames PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(dsarl_fuzz_firmware_frames PRIVATE -fsanitize=fuzzer,address,undefined)
-  dsarl_warnings(dsarl_fuzz_firmware_frames)
-endif()
