@@ -12,6 +12,7 @@ add_library(dsarl_sim
   src/candump_log.cpp
   src/in_process_bus.cpp
   src/plant.cpp
+  src/fault_injector.cpp
   src/realtime_loop.cpp
   src/firmware_loop.cpp
   src/bus_plant.cpp

@@ -97,33 +97,6 @@ can::VelocityCommand command_from_decision(const q::Decision& d) {
   return c;
 }
 
-const char* to_string(FaultKind k) {
-  switch (k) {
-    case FaultKind::kNone: return "none";
-    case FaultKind::kDrop: return "drop";
-    case FaultKind::kDropFrame: return "drop-frame";
-    case FaultKind::kDelay: return "delay";
-    case FaultKind::kDuplicate: return "duplicate";
-    case FaultKind::kReorder: return "reorder";
-    case FaultKind::kCorrupt: return "corrupt";
-    case FaultKind::kStale: return "stale";
-    case FaultKind::kFlood: return "flood";
-    case FaultKind::kBusOff: return "bus-off";
-    case FaultKind::kReset: return "reset";
-  }
-  return "?";
-}
-
-bool parse_fault_kind(const std::string& s, FaultKind& out) {
-  for (int k = 0; k <= static_cast<int>(FaultKind::kReset); ++k) {
-    if (s == to_string(static_cast<FaultKind>(k))) {
-      out = static_cast<FaultKind>(k);
-      return true;
-    }
-  }
-  return false;
-}
-
 // ------------------------------------------------------------ in-process --
 
 Vec2d BusQuantizedPolicy::act(CrowdWorld& world) {
@@ -139,7 +112,12 @@ Vec2d BusQuantizedPolicy::act(CrowdWorld& world) {
 
 FirmwareInTheLoopPolicy::FirmwareInTheLoopPolicy(std::string name, fw::DecisionKernel kernel, fw::MicrosecondClock clock,
                                                  FilOptions options)
-    : name_(std::move(name)), options_(std::move(options)), kernel_(kernel), clock_(clock) {
+    : name_(std::move(name)),
+      options_(std::move(options)),
+      kernel_(kernel),
+      clock_(clock),
+      injector_({options_.firmware.node, options_.fd, options_.period_s, options_.flood_frames, options_.stale_age_periods,
+                 options_.faults}) {
   hub_ = InProcessBusHub::create();
   if (options_.tap) hub_->set_tap(options_.tap);
   plant_bus_ = hub_->open_endpoint();
@@ -166,21 +144,12 @@ const fw::FirmwareCore<>& FirmwareInTheLoopPolicy::firmware() const { return *co
 void FirmwareInTheLoopPolicy::begin_episode(CrowdWorld& /*world*/) {
   // A fresh firmware per episode: a robot boots for each run.
   core_ = std::make_unique<fw::FirmwareCore<>>(options_.firmware, kernel_, clock_);
-  step_ = 0;
   // The bus clock runs on across episodes (1 s apart) so a log's time only grows.
   episode_start_s_ = hub_->time() + 1.0;
   last_velocity_ = {};
-  delayed_.clear();
-  history_.clear();
+  injector_.begin_episode();
   commands_.clear();
   statuses_.clear();
-}
-
-void FirmwareInTheLoopPolicy::send_snapshot_frames(const std::vector<can::Frame>& frames) {
-  for (const can::Frame& f : frames) {
-    std::string err;
-    (void)plant_bus_->send(f, &err);  // in-process sends fail only for bad lengths, which we do not build
-  }
 }
 
 void FirmwareInTheLoopPolicy::firmware_turn(double now_s) {
@@ -231,81 +200,16 @@ Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
   const auto ts = static_cast<std::uint16_t>(static_cast<std::uint64_t>(std::llround(now * 1000.0)) & 0xFFFFU);
   ++sequence_;
   const can::Snapshot snap = snapshot_from_world(world.robot(), world.observation(), sequence_, ts);
-  history_.push_back(snap);
-  if (history_.size() > 16) history_.erase(history_.begin());
-
-  FaultKind fault = FaultKind::kNone;
-  for (const FaultWindow& w : options_.faults) {
-    if (step_ >= w.first_step && step_ < w.first_step + w.steps) fault = w.kind;
-  }
-
-  std::vector<can::Frame> frames(can::kMaxSnapshotHumans + 4);
-  auto encode = [&](const can::Snapshot& s) {
-    const int n = can::encode_snapshot(options_.firmware.node, s, options_.fd, frames.data(), static_cast<int>(frames.size()));
-    return std::vector<can::Frame>(frames.begin(), frames.begin() + (n < 0 ? 0 : n));
-  };
-  std::vector<can::Frame> out = encode(snap);
-  const std::size_t first_human = options_.fd ? 1 : 3;
-  switch (fault) {
-    case FaultKind::kNone: break;
-    case FaultKind::kDrop: out.clear(); break;
-    case FaultKind::kDropFrame:
-      if (out.size() > first_human + 1) out.erase(out.begin() + static_cast<std::ptrdiff_t>(first_human));
-      break;
-    case FaultKind::kDelay:
-      std::swap(out, delayed_);  // this one waits; last period's delayed one (if any) goes now
-      break;
-    case FaultKind::kDuplicate:
-      if (out.size() > first_human + 1) {  // a human track frame twice in a row
-        const can::Frame copy = out[first_human];
-        out.insert(out.begin() + static_cast<std::ptrdiff_t>(first_human) + 1, copy);
-      }
-      break;
-    case FaultKind::kReorder:
-      if (!options_.fd && out.size() > first_human + 2) std::swap(out[first_human], out[first_human + 1]);
-      break;
-    case FaultKind::kCorrupt:
-      if (!out.empty()) out[0].data[0] = static_cast<std::uint8_t>(out[0].data[0] ^ 0x01U);
-      break;
-    case FaultKind::kStale: {
-      const std::size_t back = static_cast<std::size_t>(options_.stale_age_periods);
-      if (history_.size() > back) {
-        can::Snapshot old = history_[history_.size() - 1 - back];
-        old.sequence = sequence_;  // newly sequenced, correct CRC: only its age gives it away
-        out = encode(old);
-      }
-      break;
-    }
-    case FaultKind::kFlood:
-      for (int i = 0; i < options_.flood_frames; ++i) {
-        can::Frame junk{};
-        junk.id = static_cast<std::uint32_t>(0x600 + (i % 0x100));  // IDs no node uses
-        junk.len = 8;
-        for (int b = 0; b < 8; ++b) junk.data[b] = static_cast<std::uint8_t>(i * 31 + b);
-        std::string err;
-        (void)plant_bus_->send(junk, &err);
-      }
-      break;
-    case FaultKind::kBusOff: {
-      can::Frame e{};
-      e.id = can::kErrFlag | can::kErrBusOff;
-      e.len = 8;
-      hub_->inject(e);
-      break;
-    }
-    case FaultKind::kReset: break;
-  }
-  if (fault != FaultKind::kDelay && !delayed_.empty()) {
-    send_snapshot_frames(delayed_);  // the late one: stale by its age
-    ++stats_.snapshots_sent;
-    delayed_.clear();
-  }
-  if (!out.empty()) ++stats_.snapshots_sent;
-  send_snapshot_frames(out);
-  if (fault == FaultKind::kReset) {
+  const InjectedPeriod period = injector_.next(snap);
+  for (const can::Frame& f : period.frames) {
     std::string err;
-    (void)plant_bus_->send(can::encode_reset(options_.firmware.node), &err);
+    if (f.id & can::kErrFlag) {
+      hub_->inject(f);  // from outside the nodes
+    } else {
+      (void)plant_bus_->send(f, &err);  // in-process sends fail only for bad lengths, which we do not build
+    }
   }
+  stats_.snapshots_sent += static_cast<std::uint64_t>(period.snapshots);
 
   // Lockstep: the firmware answers, the plant reads the answer, then the
   // period ends (status frames) and the world steps.
@@ -324,7 +228,6 @@ Vec2d FirmwareInTheLoopPolicy::act(CrowdWorld& world) {
   if (!got) ++stats_.steps_without_command;
   stats_.frames_on_bus = hub_->frames_on_bus();
   last_velocity_ = v;
-  ++step_;
   return v;
 }
 

@@ -63,31 +63,6 @@ std::string file_bytes(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// KIND@STEP or KIND@STEP+COUNT, e.g. drop@10+3.
-sim::FaultWindow parse_fault(const std::string& s) {
-  const auto at = s.find('@');
-  if (at == std::string::npos) throw std::invalid_argument("--fault " + s + ": expected KIND@STEP[+COUNT], e.g. drop@10+3");
-  sim::FaultWindow w;
-  if (!sim::parse_fault_kind(s.substr(0, at), w.kind) || w.kind == sim::FaultKind::kNone) {
-    throw std::invalid_argument("--fault " + s + ": unknown kind '" + s.substr(0, at) +
-                                "' (drop, drop-frame, delay, duplicate, reorder, corrupt, stale, flood, bus-off, reset)");
-  }
-  const std::string rest = s.substr(at + 1);
-  const auto plus = rest.find('+');
-  try {
-    std::size_t used = 0;
-    w.first_step = std::stoi(rest.substr(0, plus), &used);
-    if (used != rest.substr(0, plus).size() || w.first_step < 0) throw std::invalid_argument("step");
-    if (plus != std::string::npos) {
-      w.steps = std::stoi(rest.substr(plus + 1), &used);
-      if (used != rest.substr(plus + 1).size() || w.steps < 1) throw std::invalid_argument("count");
-    }
-  } catch (const std::exception&) {
-    throw std::invalid_argument("--fault " + s + ": STEP must be an integer >= 0 and COUNT >= 1");
-  }
-  return w;
-}
-
 nlohmann::json rejects_json(const can::RejectCounters& r) {
   return {{"crc", r.crc},       {"sequence", r.sequence}, {"incomplete", r.incomplete}, {"stale", r.stale},
           {"range", r.range},   {"malformed", r.malformed}, {"overrun", r.overrun}, {"truncated_tracks", r.truncated_tracks}};
@@ -235,7 +210,7 @@ int run_fil_command(const FilCommand& c) {
   o.fil.firmware.max_snapshot_age_ms = c.max_age_ms;
   o.fil.firmware.safe_stop_after_missed_periods = c.safe_stop_periods;
   o.fil.fd = c.fd;
-  for (const std::string& s : c.faults) o.fil.faults.push_back(parse_fault(s));
+  for (const std::string& s : c.faults) o.fil.faults.push_back(sim::parse_fault_window(s));
   o.compare = !c.no_compare;
 
   const model::Model m = model::load_model(c.policy);

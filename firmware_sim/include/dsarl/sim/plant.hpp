@@ -1,5 +1,5 @@
 // The plant side of the CAN protocol: the world's state in bus units, the
-// velocity a command asks for, fault injection on the snapshot frames, and
+// velocity a command asks for, fault injection (fault_injector.hpp) on the snapshot frames, and
 // two robot policies built on them:
 // - BusQuantizedPolicy: the in-process evaluation of a kernel with exactly
 //   the quantization the frames carry (states in bus units, commands in mm/s);
@@ -20,6 +20,7 @@
 #include "dsarl/sim/agent.hpp"
 #include "dsarl/sim/bus.hpp"
 #include "dsarl/sim/episode.hpp"
+#include "dsarl/sim/fault_injector.hpp"
 
 namespace dsarl::sim {
 
@@ -36,29 +37,6 @@ q::Observation observation_from_snapshot(const can::Snapshot& s);
 Vec2d command_velocity(const can::VelocityCommand& c);
 // The command a decision turns into (what the firmware core sends).
 can::VelocityCommand command_from_decision(const q::Decision& d);
-
-// Faults the plant can inject into one period's snapshot.
-enum class FaultKind : std::uint8_t {
-  kNone,
-  kDrop,       // the whole snapshot is not sent
-  kDropFrame,  // one human track frame is missing
-  kDelay,      // the snapshot is sent one period late (after the next one)
-  kDuplicate,  // one frame is sent twice
-  kReorder,    // two human tracks swapped in transit (CRC must catch it)
-  kCorrupt,    // one bit of one frame flipped
-  kStale,      // a valid, newly sequenced snapshot of old data with its old timestamp
-  kFlood,      // a burst of frames with unrelated IDs before the snapshot
-  kBusOff,     // an error frame CAN_ERR_FLAG | CAN_ERR_BUSOFF
-  kReset,      // a Reset frame after the snapshot
-};
-const char* to_string(FaultKind k);
-bool parse_fault_kind(const std::string& s, FaultKind& out);
-
-struct FaultWindow {
-  FaultKind kind = FaultKind::kNone;
-  int first_step = 0;  // episode step (0-based) where it starts
-  int steps = 1;       // how many consecutive steps
-};
 
 struct FilOptions {
   fw::FirmwareConfig firmware;
@@ -95,7 +73,6 @@ class FirmwareInTheLoopPolicy final : public RobotPolicy {
   const std::vector<can::FirmwareStatus>& statuses() const { return statuses_; }
 
  private:
-  void send_snapshot_frames(const std::vector<can::Frame>& frames);
   void firmware_turn(double now_s);
   void plant_drain(std::uint16_t sequence, bool* got, Vec2d* velocity);
 
@@ -108,11 +85,9 @@ class FirmwareInTheLoopPolicy final : public RobotPolicy {
   fw::DecisionKernel kernel_;
   fw::MicrosecondClock clock_;
   std::uint16_t sequence_ = 0;
-  int step_ = 0;
   double episode_start_s_ = 0.0;
   Vec2d last_velocity_{};
-  std::vector<can::Frame> delayed_;
-  std::vector<can::Snapshot> history_;  // recent snapshots for kStale
+  FaultInjector injector_;
   FilStats stats_;
   std::vector<can::VelocityCommand> commands_;
   std::vector<can::FirmwareStatus> statuses_;
