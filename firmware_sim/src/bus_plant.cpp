@@ -20,9 +20,14 @@ std::uint16_t next_snapshot_sequence(std::uint16_t s) {
 }
 
 BusPlantPolicy::BusPlantPolicy(std::string name, Bus& bus, BusPlantOptions options)
-    : name_(std::move(name)), bus_(bus), options_(options) {
+    : name_(std::move(name)),
+      bus_(bus),
+      options_(std::move(options)),
+      injector_({options_.node, options_.fd, options_.period_s, 200, 4, options_.faults}) {
   bus_.set_filters(plant_receive_filters(options_.node), false);
 }
+
+void BusPlantPolicy::begin_episode(CrowdWorld& /*world*/) { injector_.begin_episode(); }
 
 bool BusPlantPolicy::send_reset() {
   std::string err;
@@ -47,7 +52,7 @@ bool BusPlantPolicy::wait_for_firmware(double timeout_s) {
   return true;
 }
 
-void BusPlantPolicy::handle(const can::Frame& f, std::uint8_t awaited_echo, bool* answered, Vec2d* velocity) {
+void BusPlantPolicy::handle(const can::Frame& f, std::uint8_t awaited_echo, bool* answered, Vec2d* velocity, bool* fault_stop) {
   const auto type = static_cast<can::MessageType>(can::type_of(f.id));
   if (type == can::MessageType::kFirmwareStatus) {
     if (can::decode_status(f, stats_.last_status) == can::DecodeError::kOk) ++stats_.statuses;
@@ -59,6 +64,8 @@ void BusPlantPolicy::handle(const can::Frame& f, std::uint8_t awaited_echo, bool
     ++stats_.bad_commands;
     return;
   }
+  commands_.push_back(c);
+  if (fault_stop && c.mode == can::CommandMode::kFault) *fault_stop = true;
   // The echo of a snapshot's answer is never 0 (next_snapshot_sequence).
   if (awaited_echo != 0 && c.sequence_echo == awaited_echo) {
     ++stats_.answers;
@@ -75,32 +82,34 @@ Vec2d BusPlantPolicy::act(CrowdWorld& world) {
   (void)world.rng().random();  // as BusQuantizedPolicy: identical worlds
   sequence_ = next_snapshot_sequence(sequence_);
   const can::Snapshot snap = snapshot_from_world(world.robot(), world.observation(), sequence_, monotonic_ms16());
-  std::vector<can::Frame> frames(can::kMaxSnapshotHumans + 4);
-  const int n = can::encode_snapshot(options_.node, snap, options_.fd, frames.data(), static_cast<int>(frames.size()));
-  for (int i = 0; i < n; ++i) {
+  const InjectedPeriod period = injector_.next(snap);  // no fault: just the snapshot's frames
+  for (const can::Frame& f : period.frames) {
     std::string err;
-    if (!bus_.send(frames[static_cast<std::size_t>(i)], &err)) {
+    if (!bus_.send(f, &err)) {
       ++stats_.send_failures;
       stats_.last_error = err;
     }
   }
-  ++stats_.snapshots_sent;
+  stats_.snapshots_sent += static_cast<std::uint64_t>(period.snapshots);
+  const bool expect_answer = fault_expects_answer(period.fault);
+  if (!expect_answer) ++stats_.faulted_steps;
   const auto echo = static_cast<std::uint8_t>(sequence_ & 0xFFU);
-  bool answered = false;
+  bool answered = false, fault_stop = false;
   Vec2d v{0.0, 0.0};  // no answer: the robot stands for this step
-  const double end = monotonic_now_s() + options_.reply_timeout_s;
-  while (!answered) {
+  const double end = monotonic_now_s() + (expect_answer ? options_.reply_timeout_s : options_.period_s);
+  while (!answered && !fault_stop) {
     if (options_.stop && options_.stop->load()) throw PlantStopped();
     const double now = monotonic_now_s();
     if (now >= end) {
-      ++stats_.unanswered;
+      if (expect_answer) ++stats_.unanswered;
       break;
     }
     // Short waits so a signal is seen promptly.
     const Received r = bus_.receive(to_timeout_us(std::fmin(end - now, 0.1)));
     if (r.status == ReceiveStatus::kError) stats_.last_error = r.error;
-    if (r.status == ReceiveStatus::kFrame) handle(r.frame, echo, &answered, &v);
+    if (r.status == ReceiveStatus::kFrame) handle(r.frame, echo, &answered, &v, expect_answer ? &fault_stop : nullptr);
   }
+  if (fault_stop && !answered) ++stats_.fault_stops;
   return v;
 }
 

@@ -4,12 +4,18 @@
 // the same cases in-process with the same kernel at the frames'
 // quantization, compared case by case. --realtime: one snapshot per period
 // on wall-clock deadlines. Exit 1 if any case differs or a snapshot went
-// unanswered in lockstep; 130 on SIGINT/SIGTERM.
+// unanswered in lockstep; 130 on SIGINT/SIGTERM. --fault KIND@STEP[+COUNT]
+// (lockstep, as `dsarl fil --fault`): the plant injects drops, corruption,
+// delays, stale data, floods, bus-off error frames or resets from its own
+// process; with faults the in-process comparison is skipped (the faulted
+// episodes differ by design).
 #include <atomic>
 #include <cstdio>
 #include <exception>
 #include <future>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -35,6 +41,7 @@ int main(int argc, char** argv) {
   bool no_compare = false, reset = false, realtime = false, quiet_cases = false;
   int periods = 100;
   double period_ms = 0;
+  std::vector<std::string> faults;
   tools::ProcessKernelOptions kernel_options;
   app.add_option("--bus", bus_spec, "socketcan:IFACE or inprocess")->capture_default_str();
   app.add_option("--node", node, "the firmware node to drive (0..15)")->check(CLI::Range(0, 15))->capture_default_str();
@@ -47,6 +54,7 @@ int main(int argc, char** argv) {
   app.add_flag("--no-compare", no_compare, "skip the in-process run");
   app.add_flag("--reset", reset, "send a Reset first (clears a latched fault)");
   app.add_flag("--quiet-cases", quiet_cases, "no line per case");
+  app.add_option("--fault", faults, "lockstep: inject KIND@STEP[+COUNT] in every episode, e.g. drop@10+3 (kinds as dsarl fil --fault)");
   app.add_flag("--realtime", realtime, "real-time mode: one snapshot per period, the last valid command drives");
   app.add_option("--periods", periods, "real-time mode: periods to run")->check(CLI::Range(1, 10000000))->capture_default_str();
   app.add_option("--period-ms", period_ms, "real-time mode: period (default: the world's time step)")->check(CLI::Range(1.0, 10000.0));
@@ -69,6 +77,10 @@ int main(int argc, char** argv) {
     po.fd = fd;
     po.reply_timeout_s = reply_timeout_ms / 1000.0;
     po.stop = &stop;
+    po.period_s = config.time_step;
+    for (const std::string& f : faults) po.faults.push_back(sim::parse_fault_window(f));
+    if (!faults.empty() && realtime) throw std::invalid_argument("--fault: fault injection runs in lockstep mode only (drop --realtime)");
+    if (!faults.empty()) no_compare = true;
     auto plant = std::make_shared<sim::BusPlantPolicy>("plant", *bus, po);
     if (wait_firmware_s > 0 && !plant->wait_for_firmware(wait_firmware_s)) {
       std::fprintf(stderr, "dsarl-plant: no status frame from node %d on %s within %.0f s (is dsarl-firmware --node %d running?)\n", node,
@@ -106,6 +118,7 @@ int main(int argc, char** argv) {
       struct Ref final : sim::RobotPolicy {
         std::shared_ptr<sim::BusPlantPolicy> p;
         std::string name() const override { return p->name(); }
+        void begin_episode(sim::CrowdWorld& w) override { p->begin_episode(w); }
         sim::Vec2d act(sim::CrowdWorld& w) override { return p->act(w); }
       };
       auto r = std::make_unique<Ref>();
@@ -143,12 +156,13 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%s\n%s\n", tools::table_header().c_str(), tools::table_row("over the bus (" + bus_spec + ")", over_bus.summary).c_str());
-    std::printf("plant node %d: %.1f s wall for %zu cases over the bus; %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures; "
+    std::printf("plant node %d: %.1f s wall for %zu cases over the bus; %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures, %llu faulted steps, %llu fault stops; "
                 "firmware status: state %d faults 0x%02x rejected %u\n",
                 node, over_bus.wall_seconds, over_bus.records.size(), static_cast<unsigned long long>(s.snapshots_sent),
                 static_cast<unsigned long long>(s.answers),
                 static_cast<unsigned long long>(s.unanswered), static_cast<unsigned long long>(s.other_commands),
                 static_cast<unsigned long long>(s.bad_commands), static_cast<unsigned long long>(s.send_failures),
+                static_cast<unsigned long long>(s.faulted_steps), static_cast<unsigned long long>(s.fault_stops),
                 static_cast<int>(s.last_status.state), s.last_status.faults, s.last_status.rejected_snapshots);
     int rc = s.unanswered == 0 && s.send_failures == 0 ? 0 : 1;
     if (!no_compare) {

@@ -9,6 +9,11 @@
 //   deadlines, the world steps with the last valid command received.
 // Snapshots carry the plant's CLOCK_MONOTONIC milliseconds, so the
 // firmware's staleness check measures the transport, not the simulation.
+// Lockstep with faults (--fault KIND@STEP[+COUNT], the FaultInjector the
+// in-process firmware in the loop uses): a snapshot sent under a fault is
+// not expected to be answered, so the plant waits one period for whatever
+// the firmware sends on its own (safe stop, fault stop), then steps; a fault
+// stop (a latched fault) also ends the wait for an expected answer.
 #pragma once
 
 #include <atomic>
@@ -21,6 +26,7 @@
 #include "dsarl/runtime/can_protocol.hpp"
 #include "dsarl/sim/bus.hpp"
 #include "dsarl/sim/episode.hpp"
+#include "dsarl/sim/fault_injector.hpp"
 #include "dsarl/sim/world.hpp"
 
 namespace dsarl::sim {
@@ -30,12 +36,16 @@ struct BusPlantOptions {
   bool fd = false;
   double reply_timeout_s = 5.0;                 // lockstep: wait this long for the answer
   const std::atomic<bool>* stop = nullptr;      // set by a signal: act() throws PlantStopped
+  std::vector<FaultWindow> faults;              // lockstep: injected in every episode
+  double period_s = 0.25;                       // lockstep with faults: the wait on a faulted step; kStale's age unit
 };
 
 struct BusPlantStats {
   std::uint64_t snapshots_sent = 0;
   std::uint64_t answers = 0;              // commands echoing the snapshot just sent
   std::uint64_t unanswered = 0;           // lockstep: timed out
+  std::uint64_t faulted_steps = 0;        // lockstep: a fault injected, no answer expected
+  std::uint64_t fault_stops = 0;          // lockstep: the wait ended by a fault stop (latched fault)
   std::uint64_t other_commands = 0;       // valid commands not answering (safe-stop/fault every period, late ones)
   std::uint64_t bad_commands = 0;         // failed decode
   std::uint64_t send_failures = 0;
@@ -52,8 +62,11 @@ class BusPlantPolicy final : public RobotPolicy {
  public:
   BusPlantPolicy(std::string name, Bus& bus, BusPlantOptions options);
   std::string name() const override { return name_; }
+  void begin_episode(CrowdWorld& world) override;
   Vec2d act(CrowdWorld& world) override;
   const BusPlantStats& stats() const { return stats_; }
+  // Commands received, in order (for fault tests).
+  const std::vector<can::VelocityCommand>& commands() const { return commands_; }
 
   // Sends a Reset to the firmware (clears a latched fault).
   bool send_reset();
@@ -61,13 +74,15 @@ class BusPlantPolicy final : public RobotPolicy {
   bool wait_for_firmware(double timeout_s);
 
  private:
-  void handle(const can::Frame& f, std::uint8_t awaited_echo, bool* answered, Vec2d* velocity);
+  void handle(const can::Frame& f, std::uint8_t awaited_echo, bool* answered, Vec2d* velocity, bool* fault_stop = nullptr);
 
   std::string name_;
   Bus& bus_;
   BusPlantOptions options_;
+  FaultInjector injector_;
   std::uint16_t sequence_ = 0;
   BusPlantStats stats_;
+  std::vector<can::VelocityCommand> commands_;
 };
 
 struct BusPlantRealtimeOptions {
