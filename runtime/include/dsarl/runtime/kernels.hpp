@@ -105,6 +105,33 @@ inline void weighted_sum_ref(const std::int32_t* w_q15, const std::int16_t* rows
 
 // ---------------------------------------------------------------- optimized
 
+// act(requantize16(acc, m)), act = ReLU or none, the same integers with a
+// 32 x 32 -> 64-bit multiply and no 64-bit shift (qmath's form multiplies
+// 64 x 32 and shifts 64 bits by a variable amount, ~30 instructions on a
+// Cortex-M). For 27 <= shift <= 32 and |acc| < 2^42:
+//   round_shift(acc * m, s) = floor((acc * (m << (32 - s)) + 2^31) / 2^32),
+// the high word of acc times a multiplier below 2^20; |result| < 2^30, so
+// the high word computed modulo 2^32 is exact. Other shifts and larger
+// accumulators (which saturate) take requantize16. The generated layers'
+// shifts are 22 to 33.
+template <bool kRelu>
+inline std::int16_t requantize16_act(std::int64_t acc, Multiplier m) {
+  const std::int32_t hi = static_cast<std::int32_t>(acc >> 32);
+  if (static_cast<std::uint32_t>(m.shift - 27) <= 5u && static_cast<std::uint32_t>(hi) + 1024u < 2048u) {
+    const std::uint32_t m2 = static_cast<std::uint32_t>(m.mult) << (32 - m.shift);
+    const std::uint64_t low = static_cast<std::uint64_t>(static_cast<std::uint32_t>(acc)) * m2 + 0x80000000u;
+    const std::int32_t v =
+        static_cast<std::int32_t>(static_cast<std::uint32_t>(low >> 32) + static_cast<std::uint32_t>(hi) * m2);
+    if constexpr (kRelu) {
+      return static_cast<std::int16_t>(v < 0 ? 0 : (v > kActMax ? kActMax : v));
+    } else {
+      return static_cast<std::int16_t>(v > kActMax ? kActMax : (v < kActMin ? kActMin : v));
+    }
+  }
+  const std::int16_t v = requantize16(acc, m);
+  return (kRelu && v < 0) ? std::int16_t{0} : v;
+}
+
 // Dot product of int16 activations and weights over `cols` columns,
 // pairwise: each pair of products is summed in int32 before widening. That is
 // exact because activations and weights are within [-32767, 32767]
@@ -223,6 +250,42 @@ inline void pass8_int16_2rows(const std::int16_t* w, const std::int16_t* end, co
       : [end] "r"(end)
       : "cc", "memory");
 }
+// One activation row against one int16 weight row with LDM: four words
+// of weights and four of activations per load instruction, SMLALD into an
+// exact int64, 16 columns a pass (w != end, (end - w) % 16 == 0, both
+// pointers word-aligned): 14 instructions per 16 MACs.
+#define DSARL_LDM_BLOCK8                          \
+  "ldm %[w]!, {r4, r5, r6, r8}\n\t"               \
+  "ldm %[x]!, {r9, r10, r11, r12}\n\t"            \
+  "smlald %Q[a], %R[a], r9, r4\n\t"               \
+  "smlald %Q[a], %R[a], r10, r5\n\t"              \
+  "smlald %Q[a], %R[a], r11, r6\n\t"              \
+  "smlald %Q[a], %R[a], r12, r8\n\t"
+inline void pass16_ldm(const std::int16_t*& w, const std::int16_t* end, const std::int16_t*& x, std::int64_t& a) {
+  const std::int16_t* wp = w;
+  const std::int16_t* xp = x;
+  asm volatile("1:\n\t" DSARL_LDM_BLOCK8 DSARL_LDM_BLOCK8
+               "cmp %[w], %[end]\n\t"
+               "bne 1b"
+               : [a] "+r"(a), [w] "+r"(wp), [x] "+r"(xp)
+               : [end] "r"(end)
+               : "r4", "r5", "r6", "r8", "r9", "r10", "r11", "r12", "cc", "memory");
+  w = wp;
+  x = xp;
+}
+// Eight columns, once (same conditions).
+inline void block8_ldm(const std::int16_t*& w, const std::int16_t*& x, std::int64_t& a) {
+  const std::int16_t* wp = w;
+  const std::int16_t* xp = x;
+  asm volatile(DSARL_LDM_BLOCK8
+               : [a] "+r"(a), [w] "+r"(wp), [x] "+r"(xp)
+               :
+               : "r4", "r5", "r6", "r8", "r9", "r10", "r11", "r12", "memory");
+  w = wp;
+  x = xp;
+}
+#undef DSARL_LDM_BLOCK8
+
 template <bool kInt32Accumulate>
 struct Acc;
 template <>
@@ -287,6 +350,58 @@ inline void dot_rows(const std::int16_t* const* x, const W* w, int cols, std::in
   }
   for (int r = 0; r < kRows; ++r) out[r] = a[r];
 }
+
+// x . w for int16 weights, the exact int64 sum: LDM blocks where x and w
+// share their alignment (one column first when both are at 2 mod 4),
+// else dot_rows<1>.
+inline std::int64_t dot_ldm(const std::int16_t* x, const std::int16_t* w, int cols) {
+  std::int64_t a = 0;
+  const std::uintptr_t ax = reinterpret_cast<std::uintptr_t>(x);
+  if (((ax ^ reinterpret_cast<std::uintptr_t>(w)) & 2u) != 0) {
+    dot_rows<1, std::int16_t, false>(&x, w, cols, &a);
+    return a;
+  }
+  if ((ax & 2u) != 0 && cols > 0) {
+    a = static_cast<std::int32_t>(x[0]) * w[0];
+    ++x;
+    ++w;
+    --cols;
+  }
+  const std::int16_t* const end16 = w + (cols & ~15);
+  if (w != end16) pass16_ldm(w, end16, x, a);
+  if ((cols & 8) != 0) block8_ldm(w, x, a);
+  if ((cols & 4) != 0) {
+    a = __smlald(load2(x), load2(w), a);
+    a = __smlald(load2(x + 2), load2(w + 2), a);
+    x += 4;
+    w += 4;
+  }
+  if ((cols & 2) != 0) {
+    a = __smlald(load2(x), load2(w), a);
+    x += 2;
+    w += 2;
+  }
+  if ((cols & 1) != 0) a += static_cast<std::int32_t>(x[0]) * w[0];
+  return a;
+}
+
+// dense_rows_opt for int16 weights and int64 accumulators: one row against
+// one weight row at a time (LDM makes the loads cheap, so sharing a weight
+// row across rows no longer pays for the registers it takes).
+template <bool kRelu>
+inline void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
+                             int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out,
+                             std::int16_t* y, int y_stride) {
+  for (int r = 0; r < rows; ++r) {
+    const std::int16_t* const xr = x + r * x_stride;
+    const std::int64_t* const init = init_rows[r];
+    std::int16_t* const yr = y + r * y_stride;
+    const std::int16_t* wo = w;
+    for (int o = 0; o < out; ++o, wo += w_stride) {
+      yr[o] = requantize16_act<kRelu>(dot_ldm(xr, wo, cols) + init[o], rq[o]);
+    }
+  }
+}
 }  // namespace arm_dsp
 #endif
 
@@ -344,9 +459,13 @@ inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int1
 template <class W, bool kInt32Accumulate>
 inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
 #if defined(DSARL_KERNELS_ARM_DSP)
-  std::int64_t out;
-  arm_dsp::dot_rows<1, W, kInt32Accumulate>(&x, w, cols, &out);
-  return out;
+  if constexpr (sizeof(W) == 2 && !kInt32Accumulate) {
+    return arm_dsp::dot_ldm(x, w, cols);
+  } else {
+    std::int64_t out;
+    arm_dsp::dot_rows<1, W, kInt32Accumulate>(&x, w, cols, &out);
+    return out;
+  }
 #elif defined(DSARL_KERNELS_AVX2)
   const int vec = cols & ~15;
   __m256i a = _mm256_setzero_si256();
@@ -383,9 +502,19 @@ template <class W, bool kInt32Accumulate = false>
 void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                     const std::int64_t* const* init_rows, const Multiplier* rq, int out, bool relu,
                     std::int16_t* y, int y_stride) {
+#if defined(DSARL_KERNELS_ARM_DSP)
+  if constexpr (sizeof(W) == 2 && !kInt32Accumulate) {
+    if (relu) {
+      arm_dsp::dense_rows_int16<true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+    } else {
+      arm_dsp::dense_rows_int16<false>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+    }
+    return;
+  }
+#endif
   auto store = [&](int r, int o, std::int64_t acc) {
-    const std::int16_t v = requantize16(acc + init_rows[r][o], rq[o]);
-    y[static_cast<std::int64_t>(r) * y_stride + o] = (relu && v < 0) ? std::int16_t{0} : v;
+    y[static_cast<std::int64_t>(r) * y_stride + o] = relu ? requantize16_act<true>(acc + init_rows[r][o], rq[o])
+                                                          : requantize16_act<false>(acc + init_rows[r][o], rq[o]);
   };
   int r = 0;
   std::int64_t acc[4];
