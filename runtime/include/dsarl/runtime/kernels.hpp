@@ -114,22 +114,40 @@ inline void weighted_sum_ref(const std::int32_t* w_q15, const std::int16_t* rows
 // the high word computed modulo 2^32 is exact. Other shifts and larger
 // accumulators (which saturate) take requantize16. The generated layers'
 // shifts are 22 to 33.
-template <bool kRelu>
+template <bool kRelu, bool kShiftInRange = false>
 inline std::int16_t requantize16_act(std::int64_t acc, Multiplier m) {
   const std::int32_t hi = static_cast<std::int32_t>(acc >> 32);
-  if (static_cast<std::uint32_t>(m.shift - 27) <= 5u && static_cast<std::uint32_t>(hi) + 1024u < 2048u) {
+  if ((kShiftInRange || static_cast<std::uint32_t>(m.shift - 27) <= 5u) &&
+      static_cast<std::uint32_t>(hi) + 1024u < 2048u) {
     const std::uint32_t m2 = static_cast<std::uint32_t>(m.mult) << (32 - m.shift);
     const std::uint64_t low = static_cast<std::uint64_t>(static_cast<std::uint32_t>(acc)) * m2 + 0x80000000u;
     const std::int32_t v =
         static_cast<std::int32_t>(static_cast<std::uint32_t>(low >> 32) + static_cast<std::uint32_t>(hi) * m2);
+#if defined(DSARL_KERNELS_ARM_DSP)
+    if constexpr (kRelu) {
+      return static_cast<std::int16_t>(__usat(v, 15));  // [0, 32767]
+    } else {
+      const std::int32_t t = __ssat(v, 16);
+      return static_cast<std::int16_t>(t < kActMin ? kActMin : t);
+    }
+#else
     if constexpr (kRelu) {
       return static_cast<std::int16_t>(v < 0 ? 0 : (v > kActMax ? kActMax : v));
     } else {
       return static_cast<std::int16_t>(v > kActMax ? kActMax : (v < kActMin ? kActMin : v));
     }
+#endif
   }
   const std::int16_t v = requantize16(acc, m);
   return (kRelu && v < 0) ? std::int16_t{0} : v;
+}
+
+// True when every multiplier's shift is in requantize16_act's fast range.
+inline bool shifts_in_fast_range(const Multiplier* rq, int n) {
+  for (int o = 0; o < n; ++o) {
+    if (static_cast<std::uint32_t>(rq[o].shift - 27) > 5u) return false;
+  }
+  return true;
 }
 
 // Dot product of int16 activations and weights over `cols` columns,
@@ -284,6 +302,28 @@ inline void block8_ldm(const std::int16_t*& w, const std::int16_t*& x, std::int6
   w = wp;
   x = xp;
 }
+// kCols columns (a multiple of 2), fully unrolled: LDM blocks of eight
+// columns, then four and two; no loop, 12 instructions per 16 MACs.
+template <int kCols>
+inline std::int64_t dot_unrolled(std::int64_t a, const std::int16_t* w, const std::int16_t* x) {
+  static_assert(kCols % 2 == 0, "an even number of columns");
+  asm volatile(".rept %c[n8]\n\t" DSARL_LDM_BLOCK8 ".endr\n\t"
+               ".if %c[t4]\n\t"
+               "ldm %[w]!, {r4, r5}\n\t"
+               "ldm %[x]!, {r9, r10}\n\t"
+               "smlald %Q[a], %R[a], r9, r4\n\t"
+               "smlald %Q[a], %R[a], r10, r5\n\t"
+               ".endif\n\t"
+               ".if %c[t2]\n\t"
+               "ldr r4, [%[w]], #4\n\t"
+               "ldr r9, [%[x]], #4\n\t"
+               "smlald %Q[a], %R[a], r9, r4\n\t"
+               ".endif\n\t"
+               : [a] "+r"(a), [w] "+r"(w), [x] "+r"(x)
+               : [n8] "i"(kCols / 8), [t4] "i"((kCols & 4) != 0 ? 1 : 0), [t2] "i"((kCols & 2) != 0 ? 1 : 0)
+               : "r4", "r5", "r6", "r8", "r9", "r10", "r11", "r12", "memory");
+  return a;
+}
 #undef DSARL_LDM_BLOCK8
 
 template <bool kInt32Accumulate>
@@ -351,24 +391,15 @@ inline void dot_rows(const std::int16_t* const* x, const W* w, int cols, std::in
   for (int r = 0; r < kRows; ++r) out[r] = a[r];
 }
 
-// x . w for int16 weights, the exact int64 sum: LDM blocks where x and w
-// share their alignment (one column first when both are at 2 mod 4),
-// else dot_rows<1>.
-inline std::int64_t dot_ldm(const std::int16_t* x, const std::int16_t* w, int cols) {
-  std::int64_t a = 0;
-  const std::uintptr_t ax = reinterpret_cast<std::uintptr_t>(x);
-  if (((ax ^ reinterpret_cast<std::uintptr_t>(w)) & 2u) != 0) {
-    dot_rows<1, std::int16_t, false>(&x, w, cols, &a);
-    return a;
+// a + x . w for int16 weights, exact: LDM blocks, x and w word-aligned.
+// kCols > 0: that many columns (the tail branches fold away), else cols.
+template <int kCols>
+inline std::int64_t dot_ldm(std::int64_t a, const std::int16_t* x, const std::int16_t* w, int cols) {
+  if constexpr (kCols > 0 && kCols % 2 == 0) {
+    return dot_unrolled<kCols>(a, w, x);
   }
-  if ((ax & 2u) != 0 && cols > 0) {
-    a = static_cast<std::int32_t>(x[0]) * w[0];
-    ++x;
-    ++w;
-    --cols;
-  }
-  const std::int16_t* const end16 = w + (cols & ~15);
-  if (w != end16) pass16_ldm(w, end16, x, a);
+  if constexpr (kCols > 0) cols = kCols;
+  if (cols >= 16) pass16_ldm(w, w + (cols & ~15), x, a);
   if ((cols & 8) != 0) block8_ldm(w, x, a);
   if ((cols & 4) != 0) {
     a = __smlald(load2(x), load2(w), a);
@@ -385,21 +416,45 @@ inline std::int64_t dot_ldm(const std::int16_t* x, const std::int16_t* w, int co
   return a;
 }
 
-// dense_rows_opt for int16 weights and int64 accumulators: one row against
-// one weight row at a time (LDM makes the loads cheap, so sharing a weight
-// row across rows no longer pays for the registers it takes).
-template <bool kRelu>
+// Every row x + r * x_stride and weight row w + o * w_stride word-aligned.
+inline bool ldm_aligned(const std::int16_t* x, int x_stride, const std::int16_t* w, int w_stride) {
+  return ((reinterpret_cast<std::uintptr_t>(x) | reinterpret_cast<std::uintptr_t>(w)) & 3u) == 0 &&
+         ((x_stride | w_stride) & 1) == 0;
+}
+
+// dense_rows_opt for int16 weights and int64 accumulators, rows and weight
+// rows word-aligned: one row against one weight row at a time (LDM makes the
+// loads cheap, so sharing a weight row across rows no longer pays for the
+// registers it takes).
+template <bool kRelu, bool kShiftInRange, int kCols>
 inline void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
                              int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out,
                              std::int16_t* y, int y_stride) {
   for (int r = 0; r < rows; ++r) {
     const std::int16_t* const xr = x + r * x_stride;
-    const std::int64_t* const init = init_rows[r];
-    std::int16_t* const yr = y + r * y_stride;
+    const std::int64_t* init = init_rows[r];
+    std::int16_t* yr = y + r * y_stride;
+    std::int16_t* const y_end = yr + out;
     const std::int16_t* wo = w;
-    for (int o = 0; o < out; ++o, wo += w_stride) {
-      yr[o] = requantize16_act<kRelu>(dot_ldm(xr, wo, cols) + init[o], rq[o]);
+    const Multiplier* m = rq;
+    for (; yr != y_end; ++yr, ++init, ++m, wo += w_stride) {
+      *yr = requantize16_act<kRelu, kShiftInRange>(dot_ldm<kCols>(*init, xr, wo, cols), *m);
     }
+  }
+}
+template <bool kRelu, bool kShiftInRange>
+inline void dense_rows_int16_cols(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
+                                  int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out,
+                                  std::int16_t* y, int y_stride) {
+  switch (cols) {  // the widths of the SARL/DSARL layers
+    case 100:
+      dense_rows_int16<kRelu, kShiftInRange, 100>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      break;
+    case 150:
+      dense_rows_int16<kRelu, kShiftInRange, 150>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      break;
+    default:
+      dense_rows_int16<kRelu, kShiftInRange, 0>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
   }
 }
 }  // namespace arm_dsp
@@ -460,7 +515,10 @@ template <class W, bool kInt32Accumulate>
 inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
 #if defined(DSARL_KERNELS_ARM_DSP)
   if constexpr (sizeof(W) == 2 && !kInt32Accumulate) {
-    return arm_dsp::dot_ldm(x, w, cols);
+    if (arm_dsp::ldm_aligned(x, 0, w, 0)) return arm_dsp::dot_ldm<0>(0, x, w, cols);
+    std::int64_t out;
+    arm_dsp::dot_rows<1, W, false>(&x, w, cols, &out);
+    return out;
   } else {
     std::int64_t out;
     arm_dsp::dot_rows<1, W, kInt32Accumulate>(&x, w, cols, &out);
@@ -504,12 +562,19 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
                     std::int16_t* y, int y_stride) {
 #if defined(DSARL_KERNELS_ARM_DSP)
   if constexpr (sizeof(W) == 2 && !kInt32Accumulate) {
-    if (relu) {
-      arm_dsp::dense_rows_int16<true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
-    } else {
-      arm_dsp::dense_rows_int16<false>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+    if (arm_dsp::ldm_aligned(x, x_stride, w, w_stride)) {
+      const bool fast = shifts_in_fast_range(rq, out);
+      if (relu && fast) {
+        arm_dsp::dense_rows_int16_cols<true, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      } else if (relu) {
+        arm_dsp::dense_rows_int16_cols<true, false>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      } else if (fast) {
+        arm_dsp::dense_rows_int16_cols<false, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      } else {
+        arm_dsp::dense_rows_int16_cols<false, false>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      }
+      return;
     }
-    return;
   }
 #endif
   auto store = [&](int r, int o, std::int64_t acc) {
@@ -529,9 +594,9 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
       store(r + 3, o, acc[3]);
     }
   }
-  for (; r < rows; ++r) {
-    const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
-    for (int o = 0; o < out; ++o) store(r, o, dot1<W, kInt32Accumulate>(xr, w + static_cast<std::int64_t>(o) * w_stride, cols));
+  for (const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride; r < rows; ++r, xr += x_stride) {
+    const W* wo = w;
+    for (int o = 0; o < out; ++o, wo += w_stride) store(r, o, dot1<W, kInt32Accumulate>(xr, wo, cols));
   }
 }
 
