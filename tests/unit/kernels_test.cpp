@@ -47,6 +47,35 @@ TEST(QMath, RequantizeAppliesTheMultiplierWithOneRounding) {
   EXPECT_EQ(q::requantize32(-(std::int64_t{1} << 40), {16384, 14}), INT32_MIN);
 }
 
+// The multiply-high requantization (kernels.hpp) against qmath's, on
+// accumulators around every range boundary, every shift, both activations.
+TEST(QMath, FastRequantizationEqualsRequantize16) {
+  std::mt19937_64 rng(7);
+  const std::int64_t edges[] = {0, 1, -1, (std::int64_t{1} << 31), -(std::int64_t{1} << 31), (std::int64_t{1} << 42) - 1,
+                                -(std::int64_t{1} << 42), std::int64_t{1} << 42, -(std::int64_t{1} << 42) - 1,
+                                (std::int64_t{1} << 46) - 1, -(std::int64_t{1} << 46) + 1};
+  for (int shift = 1; shift <= 40; ++shift) {
+    for (int trial = 0; trial < 3000; ++trial) {
+      const q::Multiplier m{trial == 0 ? 0 : 16384 + static_cast<std::int32_t>(rng() % 16384), shift};
+      std::int64_t acc;
+      if (trial < 11) {
+        acc = edges[trial];
+      } else {
+        const int bits = 1 + static_cast<int>(rng() % 46);
+        acc = static_cast<std::int64_t>(rng() & ((std::uint64_t{1} << bits) - 1));
+        if (rng() & 1) acc = -acc;
+      }
+      const std::int16_t v = q::requantize16(acc, m);
+      ASSERT_EQ((q::requantize16_act<false>(acc, m)), v) << acc << " " << m.mult << " " << shift;
+      ASSERT_EQ((q::requantize16_act<true>(acc, m)), v < 0 ? 0 : v) << acc << " " << m.mult << " " << shift;
+      if (shift >= 27 && shift <= 32) {
+        ASSERT_EQ((q::requantize16_act<false, true>(acc, m)), v) << acc << " " << m.mult << " " << shift;
+        ASSERT_EQ((q::requantize16_act<true, true>(acc, m)), v < 0 ? 0 : v) << acc << " " << m.mult << " " << shift;
+      }
+    }
+  }
+}
+
 namespace {
 
 template <class W>
