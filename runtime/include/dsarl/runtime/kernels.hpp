@@ -302,14 +302,36 @@ inline void block8_ldm(const std::int16_t*& w, const std::int16_t*& x, std::int6
   w = wp;
   x = xp;
 }
-// kCols columns (a multiple of 2), fully unrolled: LDM blocks of eight
-// columns, then four and two; no loop, 12 instructions per 16 MACs.
-template <int kCols>
+// a + x . w over kCols columns, fully unrolled (no loop): activations by
+// LDM, weights by LDM when their rows are word-aligned (12 instructions per
+// 16 MACs), else (kUnalignedW: a layer of odd width) by LDR, which may be
+// unaligned on M4/M7 (13 columns in 17 instructions).
+template <int kCols, bool kUnalignedW = false>
 inline std::int64_t dot_unrolled(std::int64_t a, const std::int16_t* w, const std::int16_t* x) {
-  static_assert(kCols % 2 == 0, "an even number of columns");
-  asm volatile(".rept %c[n8]\n\t" DSARL_LDM_BLOCK8 ".endr\n\t"
+  static_assert(kUnalignedW || kCols % 2 == 0, "aligned rows of an even number of columns");
+  asm volatile(".rept %c[n8]\n\t"
+               ".if %c[uw]\n\t"
+               "ldm %[x]!, {r9, r10, r11, r12}\n\t"
+               "ldr r4, [%[w]], #4\n\t"
+               "ldr r5, [%[w]], #4\n\t"
+               "ldr r6, [%[w]], #4\n\t"
+               "ldr r8, [%[w]], #4\n\t"
+               ".else\n\t"
+               "ldm %[w]!, {r4, r5, r6, r8}\n\t"
+               "ldm %[x]!, {r9, r10, r11, r12}\n\t"
+               ".endif\n\t"
+               "smlald %Q[a], %R[a], r9, r4\n\t"
+               "smlald %Q[a], %R[a], r10, r5\n\t"
+               "smlald %Q[a], %R[a], r11, r6\n\t"
+               "smlald %Q[a], %R[a], r12, r8\n\t"
+               ".endr\n\t"
                ".if %c[t4]\n\t"
+               ".if %c[uw]\n\t"
+               "ldr r4, [%[w]], #4\n\t"
+               "ldr r5, [%[w]], #4\n\t"
+               ".else\n\t"
                "ldm %[w]!, {r4, r5}\n\t"
+               ".endif\n\t"
                "ldm %[x]!, {r9, r10}\n\t"
                "smlald %Q[a], %R[a], r9, r4\n\t"
                "smlald %Q[a], %R[a], r10, r5\n\t"
@@ -319,8 +341,14 @@ inline std::int64_t dot_unrolled(std::int64_t a, const std::int16_t* w, const st
                "ldr r9, [%[x]], #4\n\t"
                "smlald %Q[a], %R[a], r9, r4\n\t"
                ".endif\n\t"
+               ".if %c[t1]\n\t"
+               "ldrsh r4, [%[w]]\n\t"
+               "ldrsh r9, [%[x]]\n\t"
+               "smlalbb %Q[a], %R[a], r9, r4\n\t"
+               ".endif\n\t"
                : [a] "+r"(a), [w] "+r"(w), [x] "+r"(x)
-               : [n8] "i"(kCols / 8), [t4] "i"((kCols & 4) != 0 ? 1 : 0), [t2] "i"((kCols & 2) != 0 ? 1 : 0)
+               : [n8] "i"(kCols / 8), [t4] "i"((kCols & 4) != 0 ? 1 : 0), [t2] "i"((kCols & 2) != 0 ? 1 : 0),
+                 [t1] "i"((kCols & 1) != 0 ? 1 : 0), [uw] "i"(kUnalignedW ? 1 : 0)
                : "r4", "r5", "r6", "r8", "r9", "r10", "r11", "r12", "memory");
   return a;
 }
@@ -426,8 +454,10 @@ inline bool ldm_aligned(const std::int16_t* x, int x_stride, const std::int16_t*
 // rows word-aligned: one row against one weight row at a time (LDM makes the
 // loads cheap, so sharing a weight row across rows no longer pays for the
 // registers it takes).
-template <bool kRelu, bool kShiftInRange, int kCols>
-inline void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
+// Not inlined: one call per layer, and inlined copies of each width crowd
+// out gcc's inlining of the code around them.
+template <bool kRelu, bool kShiftInRange, int kCols, bool kUnalignedW = false>
+__attribute__((noinline)) void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
                              int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out,
                              std::int16_t* y, int y_stride) {
   for (int r = 0; r < rows; ++r) {
@@ -438,7 +468,11 @@ inline void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, cons
     const std::int16_t* wo = w;
     const Multiplier* m = rq;
     for (; yr != y_end; ++yr, ++init, ++m, wo += w_stride) {
-      *yr = requantize16_act<kRelu, kShiftInRange>(dot_ldm<kCols>(*init, xr, wo, cols), *m);
+      if constexpr (kUnalignedW) {
+        *yr = requantize16_act<kRelu, kShiftInRange>(dot_unrolled<kCols, true>(*init, wo, xr), *m);
+      } else {
+        *yr = requantize16_act<kRelu, kShiftInRange>(dot_ldm<kCols>(*init, xr, wo, cols), *m);
+      }
     }
   }
 }
@@ -556,6 +590,14 @@ inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
 // candidate actions). y[r][o] = act(requantize(init_rows[r][o] + W[o][0..cols) . x[r])):
 // init_rows[r] points at row r's starting accumulators (the bias, or the bias
 // plus a part of the layer computed ahead). Bit-identical to the reference.
+// GCC 12 (arm-none-eabi, -O3) reports "iteration N invokes undefined
+// behavior" for the fallback loops below in constant-propagated clones of
+// paths that never run (the int8 branches of a q16 image's layer_rows); the
+// loops are bounded by `rows` and `out`.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Waggressive-loop-optimizations"
+#endif
 template <class W, bool kInt32Accumulate = false>
 void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                     const std::int64_t* const* init_rows, const Multiplier* rq, int out, bool relu,
@@ -573,6 +615,14 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
       } else {
         arm_dsp::dense_rows_int16_cols<false, false>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
       }
+      return;
+    }
+    // The first layer's 13 action-dependent columns (an odd-width weight
+    // matrix): activation rows word-aligned, weight rows not all.
+    if (cols == 13 && ((reinterpret_cast<std::uintptr_t>(x) & 3u) | (x_stride & 1)) == 0 && relu &&
+        shifts_in_fast_range(rq, out)) {
+      arm_dsp::dense_rows_int16<true, true, 13, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y,
+                                                      y_stride);
       return;
     }
   }
@@ -599,6 +649,10 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
     for (int o = 0; o < out; ++o, wo += w_stride) store(r, o, dot1<W, kInt32Accumulate>(xr, wo, cols));
   }
 }
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 // acc[r][o] = bias[o] + W[o][0..cols) . x[r], no requantization: the part of
 // a split layer that is computed ahead (once per decision or per action).
