@@ -627,9 +627,19 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
     }
   }
 #endif
+  // The multiply-high requantization where every shift allows it (q16
+  // layers), else qmath's (int8-weight layers have smaller shifts).
+  const bool fast = shifts_in_fast_range(rq, out);
   auto store = [&](int r, int o, std::int64_t acc) {
-    y[static_cast<std::int64_t>(r) * y_stride + o] = relu ? requantize16_act<true>(acc + init_rows[r][o], rq[o])
-                                                          : requantize16_act<false>(acc + init_rows[r][o], rq[o]);
+    std::int16_t v;
+    if (fast) {
+      v = relu ? requantize16_act<true, true>(acc + init_rows[r][o], rq[o])
+               : requantize16_act<false, true>(acc + init_rows[r][o], rq[o]);
+    } else {
+      v = requantize16(acc + init_rows[r][o], rq[o]);
+      v = (relu && v < 0) ? std::int16_t{0} : v;
+    }
+    y[static_cast<std::int64_t>(r) * y_stride + o] = v;
   };
   int r = 0;
   std::int64_t acc[4];
