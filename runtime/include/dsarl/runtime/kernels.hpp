@@ -143,7 +143,9 @@ inline std::int16_t requantize16_act(std::int64_t acc, Multiplier m) {
 }
 
 // True when every multiplier's shift is in requantize16_act's fast range.
-inline bool shifts_in_fast_range(const Multiplier* rq, int n) {
+// Not inlined: once per layer call, and copies unrolled for each constant
+// layer width crowd out gcc's inlining elsewhere.
+__attribute__((noinline)) inline bool shifts_in_fast_range(const Multiplier* rq, int n) {
   for (int o = 0; o < n; ++o) {
     if (static_cast<std::uint32_t>(rq[o].shift - 27) > 5u) return false;
   }
@@ -246,8 +248,9 @@ inline void load4(const std::int16_t* p, std::int32_t& w01, std::int32_t& w23) {
   w01 = load2(p);
   w23 = load2(p + 2);
 }
-// The hot loop of q16 layers, two activation rows against one int16
-// weight row, eight columns a pass (w != end, (end - w) % 8 == 0):
+// q16 rows that LDM cannot take (not word-aligned, e.g. the first layer's
+// map columns), two activation rows against one int16 weight row, eight
+// columns a pass (w != end, (end - w) % 8 == 0):
 // post-indexed loads and SMLALD, 22 instructions per 16 MACs. Written out
 // because gcc 12 spends 3 to 7 more per pass on adds and register moves.
 inline void pass8_int16_2rows(const std::int16_t* w, const std::int16_t* end, const std::int16_t* x0,
