@@ -113,6 +113,21 @@ tail -3 "$T/plant7.txt"
 [ $rc -eq 0 ] && identical 7 3
 check $? "lockstep over vcan with CAN FD frames: 3 cases identical"
 
+# 5b. Faults injected by the plant, a separate process (dsarl-plant --fault):
+#     dropped snapshots, corrupted CRCs, a bus-off error frame, then a Reset.
+#     The firmware must reject and count each corrupted snapshot, miss the
+#     dropped periods, latch the fault and clear it on the Reset; the plant
+#     drives the episode to its end (exit 0). Delay and stale are covered in
+#     process: this firmware's 10 s snapshot age is for the loaded VM.
+start_fw 8
+plant 8 1 --fault drop@2+4 --fault corrupt@8+2 --fault bus-off@11 --fault reset@13; rc=$?
+stop_fw 8 INT; frc=$?
+tail -2 "$T/plant8.txt"; cat "$T/fw8.txt"
+counter() { sed -n "s/.* \([0-9][0-9]*\) $1.*/\1/p" "$T/fw8.txt" | head -1; }
+[ $rc -eq 0 ] && [ $frc -eq 0 ] && [ "$(counter rejected)" -ge 2 ] && [ "$(counter 'missed periods')" -ge 2 ] &&
+  [ "$(counter 'error frames')" -eq 1 ] && [ "$(counter resets)" -eq 1 ]
+check $? "dsarl-plant --fault (drop, corrupt, bus-off, reset): corrupt snapshots rejected and counted, drops missed, fault latched and reset"
+
 # 6. candump -L captures a session; canplayer replays the plant's frames into
 #    a fresh firmware, which sends the same answers.
 start_fw 5
