@@ -23,7 +23,7 @@ BusPlantPolicy::BusPlantPolicy(std::string name, Bus& bus, BusPlantOptions optio
     : name_(std::move(name)),
       bus_(bus),
       options_(std::move(options)),
-      injector_({options_.node, options_.fd, options_.period_s, 200, 4, options_.faults}) {
+      injector_({options_.node, options_.fd, options_.period_s, kDefaultFloodFrames, kDefaultStaleAgePeriods, options_.faults}) {
   bus_.set_filters(plant_receive_filters(options_.node), false);
 }
 

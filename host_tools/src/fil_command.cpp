@@ -57,12 +57,6 @@ void decide_built_in(void* context, const q::Observation& o, q::Decision& d) {
   static_cast<const BuiltInKernel*>(context)->decide(o, d);
 }
 
-std::string file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument("--policy " + path + ": cannot open");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 nlohmann::json rejects_json(const can::RejectCounters& r) {
   return {{"crc", r.crc},       {"sequence", r.sequence}, {"incomplete", r.incomplete}, {"stale", r.stale},
           {"range", r.range},   {"malformed", r.malformed}, {"overrun", r.overrun}, {"truncated_tracks", r.truncated_tracks}};
@@ -213,29 +207,34 @@ int run_fil_command(const FilCommand& c) {
   for (const std::string& s : c.faults) o.fil.faults.push_back(sim::parse_fault_window(s));
   o.compare = !c.no_compare;
 
-  const model::Model m = model::load_model(c.policy);
-  const sim::WorldConfig config = default_world(c.policy);
+  const std::string bytes = model::read_weights_file(c.policy);  // one read: the model and its fingerprint
+  const model::Model m = model::parse_model(bytes, c.policy);
+  const sim::WorldConfig& config = m.env;
   o.fil.period_s = config.time_step;
   if (c.has_built_in) {
-    const std::string fingerprint = codegen::fingerprint_of(file_bytes(c.policy));
+    const std::string fingerprint = codegen::fingerprint_of(bytes);
     if (fingerprint != c.built_in.fingerprint) {
       throw std::invalid_argument("--policy " + c.policy + " (fingerprint " + fingerprint + ") is not the weights file this program's kernel " +
                                   c.built_in.name + " was generated from (fingerprint " + c.built_in.fingerprint +
                                   "); pass that file, or regenerate the kernel from this one and rebuild");
     }
   }
-  auto tables = codegen::quantize_in_memory(m, codegen::parse_precision(c.engine), c.calibration, c.max_humans);
-  auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
-  const fw::DecisionKernel in_memory{&decide_with_engine, engine.get()};
-  // With a built-in kernel the firmware runs the generated code and the
-  // in-process reference the in-memory tables.
+  // The in-memory tables: the kernel itself, or with a built-in kernel the
+  // in-process reference, which only a lockstep comparison needs.
+  const bool need_in_memory = !c.has_built_in || (o.compare && !c.realtime);
+  std::unique_ptr<codegen::DecisionEngine> engine;
+  if (need_in_memory) {
+    auto tables = codegen::quantize_in_memory(m, codegen::parse_precision(c.engine), c.calibration, c.max_humans);
+    engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
+    o.reference = {&decide_with_engine, engine.get()};
+  }
   const fw::DecisionKernel kernel =
-      c.has_built_in ? fw::DecisionKernel{&decide_built_in, const_cast<BuiltInKernel*>(&c.built_in)} : in_memory;
-  o.reference = in_memory;
+      c.has_built_in ? fw::DecisionKernel{&decide_built_in, const_cast<BuiltInKernel*>(&c.built_in)} : o.reference;
   if (c.has_built_in) {
-    std::printf("firmware kernel: dsarl_generated::%s (%s, generated from fingerprint %s, compiled into this program); "
-                "in-process reference: %s quantized in memory\n",
-                c.built_in.name, c.built_in.precision, c.built_in.fingerprint, c.policy.c_str());
+    std::printf("firmware kernel: dsarl_generated::%s (%s, generated from fingerprint %s, compiled into this program)", c.built_in.name,
+                c.built_in.precision, c.built_in.fingerprint);
+    if (need_in_memory) std::printf("; in-process reference: %s quantized in memory", c.policy.c_str());
+    std::printf("\n");
   }
 
   if (c.realtime) return run_realtime_command(c, o, config, kernel);

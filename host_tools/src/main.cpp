@@ -142,14 +142,6 @@ int run_value(const std::string& weights, const std::string& input) {
   return 0;
 }
 
-std::string read_file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void print_progress(const char* what, std::uint32_t done, std::uint32_t total, bool quiet) {
   if (quiet) return;
   std::fprintf(stderr, "\r[%s] %u/%u", what, done, total);
@@ -530,8 +522,8 @@ int main(int argc, char** argv) {
 #endif
     }
     if (codegenc->parsed()) {
-      const std::string bytes = read_file_bytes(cg_weights);
-      const dsarl::model::Model m = dsarl::model::load_model(cg_weights);
+      const std::string bytes = dsarl::model::read_weights_file(cg_weights);  // one read: the model and its fingerprint
+      const dsarl::model::Model m = dsarl::model::parse_model(bytes, cg_weights);
       const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
       dsarl::codegen::EmitOptions eopt;
       eopt.source = cg_weights;

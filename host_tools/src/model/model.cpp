@@ -418,14 +418,16 @@ void save_model(const std::string& path, const Model& m) {
   if (ec) throw ModelError(path + ": cannot move the finished file into place: " + ec.message());
 }
 
-Model load_model(const std::string& path) {
+std::string read_weights_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open weights file");
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ModelError(path + ": read failed");
-  return parse_model(text.str(), path);
+  return text.str();
 }
+
+Model load_model(const std::string& path) { return parse_model(read_weights_file(path), path); }
 
 Model parse_model(std::string_view text, const std::string& origin) {
   json j;

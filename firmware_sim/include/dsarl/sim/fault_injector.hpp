@@ -45,12 +45,16 @@ FaultWindow parse_fault_window(const std::string& s);
 // latches a fault).
 bool fault_expects_answer(FaultKind k);
 
+// Shared by every plant's options (FilOptions, the bus plant).
+inline constexpr int kDefaultFloodFrames = 200;
+inline constexpr int kDefaultStaleAgePeriods = 4;
+
 struct FaultInjectorOptions {
   std::uint8_t node = 0;
   bool fd = false;                  // CAN FD framing of snapshots
   double period_s = 0.25;           // kStale data is stamped this many periods old
-  int flood_frames = 200;           // frames per kFlood period
-  int stale_age_periods = 4;        // how old kStale data is
+  int flood_frames = kDefaultFloodFrames;          // frames per kFlood period
+  int stale_age_periods = kDefaultStaleAgePeriods;  // how old kStale data is
   std::vector<FaultWindow> faults;  // applied in every episode
 };
 

@@ -42,8 +42,8 @@ struct FilOptions {
   fw::FirmwareConfig firmware;
   bool fd = false;                      // CAN FD framing of snapshots
   double period_s = 0.25;               // = the world's time step
-  int flood_frames = 200;               // frames per kFlood period
-  int stale_age_periods = 4;            // how old kStale data is
+  int flood_frames = kDefaultFloodFrames;          // frames per kFlood period
+  int stale_age_periods = kDefaultStaleAgePeriods;  // how old kStale data is
   std::vector<FaultWindow> faults;      // applied in every episode
   std::function<void(double, const can::Frame&)> tap;  // every frame on the bus (logs)
 };

@@ -92,6 +92,9 @@ nlohmann::json to_json(const Model& m);
 Model from_json(const nlohmann::json& j);  // validates
 void save_model(const std::string& path, const Model& m);  // writes atomically (temp file + rename)
 Model load_model(const std::string& path);                 // one-line ModelError naming the file and field
+// A weights file's bytes (for parse_model and a fingerprint of the same read);
+// ModelError naming the file when it cannot be read.
+std::string read_weights_file(const std::string& path);
 // The one parser of weights files (load_model reads the file and calls it; the
 // fuzz target feeds it bytes): any bad input is a ModelError "origin: field: why".
 Model parse_model(std::string_view text, const std::string& origin);
