@@ -68,7 +68,7 @@ TEST(QMath, FastRequantizationEqualsRequantize16) {
       const std::int16_t v = q::requantize16(acc, m);
       ASSERT_EQ((q::requantize16_act<false>(acc, m)), v) << acc << " " << m.mult << " " << shift;
       ASSERT_EQ((q::requantize16_act<true>(acc, m)), v < 0 ? 0 : v) << acc << " " << m.mult << " " << shift;
-      if (shift >= 27 && shift <= 32) {
+      if (shift >= 27 && shift <= 33) {
         ASSERT_EQ((q::requantize16_act<false, true>(acc, m)), v) << acc << " " << m.mult << " " << shift;
         ASSERT_EQ((q::requantize16_act<true, true>(acc, m)), v < 0 ? 0 : v) << acc << " " << m.mult << " " << shift;
       }

@@ -106,23 +106,35 @@ inline void weighted_sum_ref(const std::int32_t* w_q15, const std::int16_t* rows
 // ---------------------------------------------------------------- optimized
 
 // act(requantize16(acc, m)), act = ReLU or none, the same integers with a
-// 32 x 32 -> 64-bit multiply and no 64-bit shift (qmath's form multiplies
-// 64 x 32 and shifts 64 bits by a variable amount, ~30 instructions on a
-// Cortex-M). For 27 <= shift <= 32 and |acc| < 2^42:
-//   round_shift(acc * m, s) = floor((acc * (m << (32 - s)) + 2^31) / 2^32),
-// the high word of acc times a multiplier below 2^20; |result| < 2^30, so
-// the high word computed modulo 2^32 is exact. Other shifts and larger
-// accumulators (which saturate) take requantize16. The generated layers'
-// shifts are 22 to 33.
+// 32 x 32 -> 64-bit multiply-high and no 64-bit shift (qmath's form
+// multiplies 64 x 32 and shifts 64 bits by a variable amount, ~30
+// instructions on a Cortex-M). For 27 <= shift <= 33 the multiplier
+// m3 = m << (33 - s) is below 2^21 and
+//   round_shift(acc * m, s) = floor((acc * m3 + 2^32) / 2^33)
+//                           = (floor(acc * m3 / 2^32) + 1) >> 1.
+// With acc = h * 2^32 + l, l taken as a signed word (h = the high word plus
+// l's sign bit):
+//   floor(acc * m3 / 2^32) = h * m3 + floor(l * m3 / 2^32),
+// a signed multiply-high (SMMUL) plus a 32-bit multiply-add, exact modulo
+// 2^32 while the result is below 2^31 in magnitude. The high word is first
+// clamped to [-1024, 1023] (SSAT #11): accumulators with |acc| < 2^42 are
+// unchanged (|result| < 2^31 - 2^16), larger ones become one of the same
+// sign still beyond 1023 * 2^32 in magnitude, whose result (at least
+// 1023 * 2^13 for a nonzero multiplier, 0 for the zero one) saturates
+// exactly as theirs does. Other shifts take requantize16. The generated
+// layers' shifts are 22 to 33. The assembly row kernel below computes
+// exactly this.
 template <bool kRelu, bool kShiftInRange = false>
 inline std::int16_t requantize16_act(std::int64_t acc, Multiplier m) {
-  const std::int32_t hi = static_cast<std::int32_t>(acc >> 32);
-  if ((kShiftInRange || static_cast<std::uint32_t>(m.shift - 27) <= 5u) &&
-      static_cast<std::uint32_t>(hi) + 1024u < 2048u) {
-    const std::uint32_t m2 = static_cast<std::uint32_t>(m.mult) << (32 - m.shift);
-    const std::uint64_t low = static_cast<std::uint64_t>(static_cast<std::uint32_t>(acc)) * m2 + 0x80000000u;
-    const std::int32_t v =
-        static_cast<std::int32_t>(static_cast<std::uint32_t>(low >> 32) + static_cast<std::uint32_t>(hi) * m2);
+  if (kShiftInRange || static_cast<std::uint32_t>(m.shift - 27) <= 6u) {
+    const std::int32_t hi = static_cast<std::int32_t>(acc >> 32);
+    const std::uint32_t lo = static_cast<std::uint32_t>(acc);
+    const std::int32_t m3 = m.mult << (33 - m.shift);
+    const std::uint32_t h = static_cast<std::uint32_t>(hi < -1024 ? -1024 : (hi > 1023 ? 1023 : hi)) + (lo >> 31);
+    const std::int64_t low = static_cast<std::int64_t>(static_cast<std::int32_t>(lo)) * m3;
+    const std::int32_t v = static_cast<std::int32_t>(h * static_cast<std::uint32_t>(m3) +
+                                                     static_cast<std::uint32_t>(static_cast<std::int32_t>(low >> 32)) + 1u) >>
+                           1;
 #if defined(DSARL_KERNELS_ARM_DSP)
     if constexpr (kRelu) {
       return static_cast<std::int16_t>(__usat(v, 15));  // [0, 32767]
@@ -147,7 +159,7 @@ inline std::int16_t requantize16_act(std::int64_t acc, Multiplier m) {
 // layer width crowd out gcc's inlining elsewhere.
 __attribute__((noinline)) inline bool shifts_in_fast_range(const Multiplier* rq, int n) {
   for (int o = 0; o < n; ++o) {
-    if (static_cast<std::uint32_t>(rq[o].shift - 27) > 5u) return false;
+    if (static_cast<std::uint32_t>(rq[o].shift - 27) > 6u) return false;
   }
   return true;
 }
@@ -305,56 +317,142 @@ inline void block8_ldm(const std::int16_t*& w, const std::int16_t*& x, std::int6
   w = wp;
   x = xp;
 }
-// a + x . w over kCols columns, fully unrolled (no loop): activations by
-// LDM, weights by LDM when their rows are word-aligned (12 instructions per
-// 16 MACs), else (kUnalignedW: a layer of odd width) by LDR, which may be
-// unaligned on M4/M7 (13 columns in 17 instructions).
+// The fully unrolled dot product as assembler text: ALO:AHI += X . W over
+// 8 * n8 + 4 * t4 + 2 * t2 + t1 columns (immediate operands n8, t4, t2, t1,
+// uw), both pointers walking past the row. Activations by LDM, weights by
+// LDM when their rows are word-aligned (12 instructions per 16 MACs), else
+// (uw: a layer of odd width) by LDR, which may be unaligned on M4/M7.
+// Uses r4-r6 and r8-r12.
+#define DSARL_DOT_UNROLLED(W, X, ALO, AHI)                            \
+  ".rept %c[n8]\n\t"                                                  \
+  ".if %c[uw]\n\t"                                                    \
+  "ldm " X "!, {r9, r10, r11, r12}\n\t"                               \
+  "ldr r4, [" W "], #4\n\t"                                           \
+  "ldr r5, [" W "], #4\n\t"                                           \
+  "ldr r6, [" W "], #4\n\t"                                           \
+  "ldr r8, [" W "], #4\n\t"                                           \
+  ".else\n\t"                                                         \
+  "ldm " W "!, {r4, r5, r6, r8}\n\t"                                  \
+  "ldm " X "!, {r9, r10, r11, r12}\n\t"                               \
+  ".endif\n\t"                                                        \
+  "smlald " ALO ", " AHI ", r9, r4\n\t"                               \
+  "smlald " ALO ", " AHI ", r10, r5\n\t"                              \
+  "smlald " ALO ", " AHI ", r11, r6\n\t"                              \
+  "smlald " ALO ", " AHI ", r12, r8\n\t"                              \
+  ".endr\n\t"                                                         \
+  ".if %c[t4]\n\t"                                                    \
+  ".if %c[uw]\n\t"                                                    \
+  "ldr r4, [" W "], #4\n\t"                                           \
+  "ldr r5, [" W "], #4\n\t"                                           \
+  ".else\n\t"                                                         \
+  "ldm " W "!, {r4, r5}\n\t"                                          \
+  ".endif\n\t"                                                        \
+  "ldm " X "!, {r9, r10}\n\t"                                         \
+  "smlald " ALO ", " AHI ", r9, r4\n\t"                               \
+  "smlald " ALO ", " AHI ", r10, r5\n\t"                              \
+  ".endif\n\t"                                                        \
+  ".if %c[t2]\n\t"                                                    \
+  "ldr r4, [" W "], #4\n\t"                                           \
+  "ldr r9, [" X "], #4\n\t"                                           \
+  "smlald " ALO ", " AHI ", r9, r4\n\t"                               \
+  ".endif\n\t"                                                        \
+  ".if %c[t1]\n\t"                                                    \
+  "ldrsh r4, [" W "]\n\t"                                             \
+  "ldrsh r9, [" X "]\n\t"                                             \
+  "smlalbb " ALO ", " AHI ", r9, r4\n\t"                              \
+  ".endif\n\t"
+#define DSARL_DOT_UNROLLED_OPERANDS(kCols, kUnalignedW)                                             \
+  [n8] "i"((kCols) / 8), [t4] "i"(((kCols)&4) != 0 ? 1 : 0), [t2] "i"(((kCols)&2) != 0 ? 1 : 0), \
+      [t1] "i"(((kCols)&1) != 0 ? 1 : 0), [uw] "i"((kUnalignedW) ? 1 : 0)
+
+// a + x . w over kCols columns, fully unrolled (no loop); kUnalignedW: the
+// weight rows are not word-aligned (13 columns in 17 instructions).
 template <int kCols, bool kUnalignedW = false>
 inline std::int64_t dot_unrolled(std::int64_t a, const std::int16_t* w, const std::int16_t* x) {
   static_assert(kUnalignedW || kCols % 2 == 0, "aligned rows of an even number of columns");
-  asm volatile(".rept %c[n8]\n\t"
-               ".if %c[uw]\n\t"
-               "ldm %[x]!, {r9, r10, r11, r12}\n\t"
-               "ldr r4, [%[w]], #4\n\t"
-               "ldr r5, [%[w]], #4\n\t"
-               "ldr r6, [%[w]], #4\n\t"
-               "ldr r8, [%[w]], #4\n\t"
-               ".else\n\t"
-               "ldm %[w]!, {r4, r5, r6, r8}\n\t"
-               "ldm %[x]!, {r9, r10, r11, r12}\n\t"
-               ".endif\n\t"
-               "smlald %Q[a], %R[a], r9, r4\n\t"
-               "smlald %Q[a], %R[a], r10, r5\n\t"
-               "smlald %Q[a], %R[a], r11, r6\n\t"
-               "smlald %Q[a], %R[a], r12, r8\n\t"
-               ".endr\n\t"
-               ".if %c[t4]\n\t"
-               ".if %c[uw]\n\t"
-               "ldr r4, [%[w]], #4\n\t"
-               "ldr r5, [%[w]], #4\n\t"
-               ".else\n\t"
-               "ldm %[w]!, {r4, r5}\n\t"
-               ".endif\n\t"
-               "ldm %[x]!, {r9, r10}\n\t"
-               "smlald %Q[a], %R[a], r9, r4\n\t"
-               "smlald %Q[a], %R[a], r10, r5\n\t"
-               ".endif\n\t"
-               ".if %c[t2]\n\t"
-               "ldr r4, [%[w]], #4\n\t"
-               "ldr r9, [%[x]], #4\n\t"
-               "smlald %Q[a], %R[a], r9, r4\n\t"
-               ".endif\n\t"
-               ".if %c[t1]\n\t"
-               "ldrsh r4, [%[w]]\n\t"
-               "ldrsh r9, [%[x]]\n\t"
-               "smlalbb %Q[a], %R[a], r9, r4\n\t"
-               ".endif\n\t"
+  asm volatile(DSARL_DOT_UNROLLED("%[w]", "%[x]", "%Q[a]", "%R[a]")
                : [a] "+r"(a), [w] "+r"(w), [x] "+r"(x)
-               : [n8] "i"(kCols / 8), [t4] "i"((kCols & 4) != 0 ? 1 : 0), [t2] "i"((kCols & 2) != 0 ? 1 : 0),
-                 [t1] "i"((kCols & 1) != 0 ? 1 : 0), [uw] "i"(kUnalignedW ? 1 : 0)
+               : DSARL_DOT_UNROLLED_OPERANDS(kCols, kUnalignedW)
                : "r4", "r5", "r6", "r8", "r9", "r10", "r11", "r12", "memory");
   return a;
 }
+
+// One activation row through a whole q16 layer of kCols columns, in
+// assembly: for each output, the int64 start value, the unrolled dot
+// product, requantize16_act's multiply-high requantization (shift in
+// [27, 33] for every output), ReLU or the symmetric saturation, and the
+// int16 store: 16 instructions per output besides the dot product with
+// ReLU (19 without, 2 more when the weight rows are strided), where gcc's
+// code around dot_unrolled took 35 to 40. Nothing in the loop body sets
+// the flags but the count's SUBS. It saves and restores every register it
+// uses (all but sp and pc); its own state lives in RowArgs and three words
+// of stack.
+struct RowArgs {
+  const std::int16_t* w;      // weight row of the first output
+  const std::int16_t* x;      // the activation row (word-aligned; w too unless kUnalignedW)
+  const std::int64_t* init;   // start values, one per output
+  const Multiplier* m;        // multipliers, one per output
+  std::int16_t* y;            // outputs y[0, count)
+  std::int32_t count;         // >= 1
+  std::int32_t w_skip_bytes;  // from where the dot product leaves w to the next row (kSkip)
+};
+template <int kCols, bool kRelu, bool kSkip, bool kUnalignedW>
+inline void row_requantized(const RowArgs& args) {
+  // The dot product leaves both pointers this far on (an odd last column
+  // is read without post-increment).
+  constexpr int kWalk = 2 * (kCols & ~1);
+  static_assert(kWalk <= 4095, "SUBW immediate");
+  register const RowArgs* a asm("r0") = &args;
+  asm volatile(
+      "push {r0-r12, lr}\n\t"
+      "sub sp, sp, #12\n\t"
+      "ldr r4, [r0, #8]\n\t"  // [sp]: init
+      "ldr r5, [r0, #20]\n\t"  // [sp, #4]: count
+      "strd r4, r5, [sp]\n\t"
+      "ldr r4, [r0, #24]\n\t"  // [sp, #8]: weight skip
+      "str r4, [sp, #8]\n\t"
+      "ldr r7, [r0, #12]\n\t"  // r7: m
+      "ldr lr, [r0, #16]\n\t"  // lr: y
+      "ldr r1, [r0, #4]\n\t"   // r1: x
+      "ldr r0, [r0]\n\t"       // r0: w
+      "1:\n\t"
+      "ldrd r4, r5, [sp]\n\t"
+      "ldrd r2, r3, [r4], #8\n\t"
+      "subs r5, r5, #1\n\t"
+      "strd r4, r5, [sp]\n\t"
+      DSARL_DOT_UNROLLED("r0", "r1", "r2", "r3")
+      "subw r1, r1, #%c[walk]\n\t"
+      ".if %c[skip]\n\t"
+      "ldr r4, [sp, #8]\n\t"
+      "add r0, r0, r4\n\t"
+      ".endif\n\t"
+      "ldrd r4, r5, [r7], #8\n\t"  // mult, shift
+      "rsb r5, r5, #33\n\t"
+      "lsl r4, r4, r5\n\t"         // m3
+      "ssat r5, #11, r3\n\t"       // the clamped high word
+      "add r5, r5, r2, lsr #31\n\t"
+      "smmul r6, r2, r4\n\t"
+      "mla r6, r5, r4, r6\n\t"
+      "add r6, r6, #1\n\t"
+      ".if %c[relu]\n\t"
+      "usat r6, #15, r6, asr #1\n\t"
+      ".else\n\t"                  // [-32767, 32767]: -ssat(-ssat(v))
+      "ssat r6, #16, r6, asr #1\n\t"
+      "rsb r6, r6, #0\n\t"
+      "ssat r6, #16, r6\n\t"
+      "rsb r6, r6, #0\n\t"
+      ".endif\n\t"
+      "strh r6, [lr], #2\n\t"
+      "bne 1b\n\t"
+      "add sp, sp, #12\n\t"
+      "pop {r0-r12, lr}"
+      :
+      : "r"(a), DSARL_DOT_UNROLLED_OPERANDS(kCols, kUnalignedW), [walk] "i"(kWalk), [skip] "i"(kSkip ? 1 : 0),
+        [relu] "i"(kRelu ? 1 : 0)
+      : "cc", "memory");
+}
+#undef DSARL_DOT_UNROLLED_OPERANDS
+#undef DSARL_DOT_UNROLLED
 #undef DSARL_LDM_BLOCK8
 
 template <bool kInt32Accumulate>
@@ -463,6 +561,23 @@ template <bool kRelu, bool kShiftInRange, int kCols, bool kUnalignedW = false>
 __attribute__((noinline)) void dense_rows_int16(const std::int16_t* x, int x_stride, int rows, const std::int16_t* w, int w_stride,
                              int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out,
                              std::int16_t* y, int y_stride) {
+  if constexpr (kShiftInRange && (kCols == 13 || kCols == 61 || kCols == 100 || kCols == 106 || kCols == 150)) {
+    if (out > 0) {
+      constexpr int kWalk = kCols & ~1;  // columns the dot product moves w on
+      RowArgs args{w, nullptr, nullptr, rq, nullptr, out, (w_stride - kWalk) * 2};
+      for (int r = 0; r < rows; ++r) {
+        args.x = x + r * x_stride;
+        args.init = init_rows[r];
+        args.y = y + r * y_stride;
+        if (w_stride == kWalk) {
+          row_requantized<kCols, kRelu, false, kUnalignedW>(args);
+        } else {
+          row_requantized<kCols, kRelu, true, kUnalignedW>(args);
+        }
+      }
+    }
+    return;
+  }
   for (int r = 0; r < rows; ++r) {
     const std::int16_t* const xr = x + r * x_stride;
     const std::int64_t* init = init_rows[r];
@@ -486,6 +601,9 @@ inline void dense_rows_int16_cols(const std::int16_t* x, int x_stride, int rows,
   switch (cols) {  // the widths of the SARL/DSARL layers
     case 100:
       dense_rows_int16<kRelu, kShiftInRange, 100>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
+      break;
+    case 106:  // the value head's first layer: self state + crowd
+      dense_rows_int16<kRelu, kShiftInRange, 106>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
       break;
     case 150:
       dense_rows_int16<kRelu, kShiftInRange, 150>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y, y_stride);
@@ -620,12 +738,18 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
       }
       return;
     }
-    // The first layer's 13 action-dependent columns (an odd-width weight
-    // matrix): activation rows word-aligned, weight rows not all.
-    if (cols == 13 && ((reinterpret_cast<std::uintptr_t>(x) & 3u) | (x_stride & 1)) == 0 && relu &&
+    // The first layer (an odd-width weight matrix: weight rows not all
+    // word-aligned, activation rows word-aligned): its 13 action-dependent
+    // columns (hoisted workspace) or all 61 (compact workspace).
+    if ((cols == 13 || cols == 61) && ((reinterpret_cast<std::uintptr_t>(x) & 3u) | (x_stride & 1)) == 0 && relu &&
         shifts_in_fast_range(rq, out)) {
-      arm_dsp::dense_rows_int16<true, true, 13, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y,
-                                                      y_stride);
+      if (cols == 13) {
+        arm_dsp::dense_rows_int16<true, true, 13, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y,
+                                                        y_stride);
+      } else {
+        arm_dsp::dense_rows_int16<true, true, 61, true>(x, x_stride, rows, w, w_stride, cols, init_rows, rq, out, y,
+                                                        y_stride);
+      }
       return;
     }
   }
@@ -672,6 +796,21 @@ void dense_rows_opt(const std::int16_t* x, int x_stride, int rows, const W* w, i
 template <class W>
 void dense_rows_accumulate_opt(const std::int16_t* x, int x_stride, int rows, const W* w, int w_stride, int cols,
                                const std::int64_t* bias, int out, std::int64_t* acc, int acc_stride) {
+#if defined(DSARL_KERNELS_ARM_DSP)
+  if constexpr (sizeof(W) == 2) {
+    // The attention layers' mean part (100 columns, once per action):
+    // the unrolled LDM dot product.
+    if (cols == 100 && arm_dsp::ldm_aligned(x, x_stride, w, w_stride)) {
+      for (int r = 0; r < rows; ++r) {
+        const std::int16_t* xr = x + r * x_stride;
+        const W* wo = w;
+        std::int64_t* a = acc + r * acc_stride;
+        for (int o = 0; o < out; ++o, wo += w_stride) a[o] = arm_dsp::dot_unrolled<100>(bias[o], wo, xr);
+      }
+      return;
+    }
+  }
+#endif
   for (int r = 0; r < rows; ++r) {
     const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
     for (int o = 0; o < out; ++o) {
