@@ -11,11 +11,11 @@
 
 namespace dsarl::codegen {
 
-std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case) {
+std::vector<RecordedScene> recorded_scenes(const std::string& weights, std::size_t count, std::uint32_t first_case) {
   const model::Model m = model::load_model(weights);
   model::ValuePolicy policy(m, std::make_shared<model::FloatValueFunction>(m));
   sim::CrowdWorld world(m.env);
-  std::vector<q::Observation> out;
+  std::vector<RecordedScene> out;
   std::mt19937 rng(first_case);
   for (std::uint32_t c = first_case; out.size() < count; ++c) {
     world.reset(sim::Phase::kTest, c % 500);
@@ -33,10 +33,24 @@ std::vector<q::Observation> recorded_observations(const std::string& weights, st
         }
       }
       q::Observation obs{};
-      if (to_observation(world.robot(), humans, obs, nullptr)) out.push_back(obs);
+      if (to_observation(world.robot(), humans, obs, nullptr)) out.push_back({world.robot(), humans});
       const sim::StepResult r = world.step(policy.act(world));
       if (r.done) break;
     }
+  }
+  return out;
+}
+
+std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case) {
+  return recorded_observations(recorded_scenes(weights, count, first_case));
+}
+
+std::vector<q::Observation> recorded_observations(const std::vector<RecordedScene>& scenes) {
+  std::vector<q::Observation> out;
+  for (const RecordedScene& s : scenes) {
+    q::Observation obs{};
+    to_observation(s.robot, s.humans, obs, nullptr);
+    out.push_back(obs);
   }
   return out;
 }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dsarl/runtime/qpolicy.hpp"
+#include "dsarl/sim/agent.hpp"
 
 namespace dsarl::codegen {
 
@@ -17,5 +18,15 @@ namespace dsarl::codegen {
 // humans varied (0..5 by dropping, 14 by adding shifted copies) by an RNG
 // seeded with first_case.
 std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case);
+
+// The same recordings as world states (robot and humans, before
+// to_observation), for tests that send them as the plant does
+// (sim::snapshot_from_world); recorded_observations is to_observation of each.
+struct RecordedScene {
+  sim::FullState robot;
+  std::vector<sim::ObservableState> humans;
+};
+std::vector<RecordedScene> recorded_scenes(const std::string& weights, std::size_t count, std::uint32_t first_case);
+std::vector<q::Observation> recorded_observations(const std::vector<RecordedScene>& scenes);
 
 }  // namespace dsarl::codegen
