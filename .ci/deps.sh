@@ -8,7 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libeigen3-dev
   libtorch-dev libopenblas0-pthread python3-torch
-  python3-can can-utils
+  python3-can can-utils iproute2
   qemu-system-x86 busybox-static cpio
   clang libclang-rt-14-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib qemu-system-arm

@@ -1,12 +1,14 @@
 // The SocketCAN bus on a real kernel CAN stack (vcan): frames, kernel
 // filters, CAN FD, receive timestamps, error frames into the firmware core,
-// send failures, and the firmware loop answering a snapshot over the socket.
+// send failures (a down link, a full transmit queue), and the firmware loop
+// answering a snapshot over the socket.
 // Needs AF_CAN and a vcan interface (DSARL_VCAN_IFACE, default vcan0): the
 // QEMU guest of run_vm_tests.sh has both; elsewhere these tests skip, except
 // the one that checks the error a missing CAN stack or interface gives.
 #include <sys/time.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <stdexcept>
@@ -211,6 +213,56 @@ TEST(SocketCanBus, SendOnADownLinkFailsWithTheReasonAndIsCounted) {
     EXPECT_EQ(bus->stats().sent, 1u);
   }
   (void)std::system("ip link del dsarlvcan9");
+}
+
+// A full transmit queue, as a controller that cannot get its frames out has:
+// a pfifo qdisc of length 0 makes the kernel drop every frame and return
+// ENOBUFS from write(). The bus reports it and counts it; the firmware loop
+// counts every status frame it could not send; once the queue drains again
+// (qdisc removed) frames go out again.
+TEST(SocketCanBus, FullTransmitQueueEnobufsIsReportedAndCounted) {
+  REQUIRE_VCAN();
+  if (std::system("ip link add dev dsarlvcan8 type vcan 2>/dev/null && ip link set up dsarlvcan8") != 0) {
+    GTEST_SKIP() << "cannot create a vcan interface here (needs CAP_NET_ADMIN)";
+  }
+  struct RemoveInterface {
+    ~RemoveInterface() { (void)std::system("ip link del dsarlvcan8"); }
+  } remove_interface;
+  // iproute2's tc by its path: busybox's shell runs its own (smaller) tc applet first.
+  const std::string tc = std::ifstream("/usr/sbin/tc") ? "/usr/sbin/tc" : "tc";
+  ASSERT_EQ(std::system((tc + " qdisc add dev dsarlvcan8 root pfifo limit 0").c_str()), 0)
+      << "tc (iproute2) must be installed to fill the transmit queue";
+  auto bus = sim::open_socketcan_bus("dsarlvcan8");
+  std::string err;
+  EXPECT_FALSE(bus->send(frame(0x100, 8, 1), &err));
+  EXPECT_NE(err.find("dsarlvcan8: write: No buffer space available"), std::string::npos) << err;
+  EXPECT_EQ(bus->stats().send_errors, 1u);
+  EXPECT_EQ(bus->stats().sent, 0u);
+
+  // The firmware loop's periodic status frames meet the same full queue.
+  const fw::DecisionKernel never{[](void*, const q::Observation&, q::Decision& d) { d = {}; }, nullptr};
+  const fw::MicrosecondClock clock{[](void*) -> std::uint64_t { return 0; }, nullptr};
+  fw::FirmwareConfig config;
+  config.node = 8;
+  fw::FirmwareCore<> core(config, never, clock);
+  std::atomic<bool> stop{false};
+  sim::FirmwareLoopOptions lo;
+  lo.period_s = 0.02;
+  sim::FirmwareLoopReport report;
+  std::thread loop([&] { report = sim::run_firmware_loop(*bus, core, lo, stop); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  stop.store(true);
+  loop.join();
+  EXPECT_GE(report.periods, 3u);
+  EXPECT_EQ(report.send_failures, 2 * report.periods) << "each period sends a status and a reject-counter frame; none went out";
+  EXPECT_NE(report.last_error.find("No buffer space available"), std::string::npos) << report.last_error;
+  EXPECT_TRUE(core.faults() & can::kFaultTxFailure) << "the status frame's fault bits say transmission failed";
+  EXPECT_EQ(bus->stats().sent, 0u);
+  EXPECT_EQ(bus->stats().send_errors, 1u + report.send_failures);
+
+  ASSERT_EQ(std::system((tc + " qdisc del dev dsarlvcan8 root").c_str()), 0);
+  EXPECT_TRUE(bus->send(frame(0x100, 8, 2), &err)) << err;
+  EXPECT_EQ(bus->stats().sent, 1u);
 }
 
 // The firmware loop on a socket: a snapshot in, its answer out; a bus-off
