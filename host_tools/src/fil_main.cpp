@@ -9,9 +9,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "dsarl/codegen/quantize.hpp"
-#include "dsarl/model/model.hpp"
 #include "fil_command.hpp"
+#include "program_exit.hpp"
 #include DSARL_GENERATED_KERNEL_HEADER
 
 int main(int argc, char** argv) {
@@ -23,22 +22,11 @@ int main(int argc, char** argv) {
                DSARL_GENERATED_KERNEL_NAME + " (" + gen::kPrecision + ") built in, compared case by case with the "
                "in-process evaluation of the same weights quantized in memory"};
   const auto command = dsarl::tools::add_fil_options(app, kernel);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::Success& e) {  // --help
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "dsarl-fil: error: %s\nRun 'dsarl-fil --help' for the allowed options.\n", e.what());
-    return 2;
-  }
+  if (const int code = dsarl::tools::parse_command_line(app, argc, argv, "dsarl-fil"); code >= 0) return code;
   try {
     return dsarl::tools::run_fil_command(*command);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dsarl-fil: error: %s\n", e.what());
-    // As in `dsarl`: bad options, weights files and unconvertible models are
-    // usage errors (2), anything else a run failure (1).
-    const bool usage = dynamic_cast<const std::invalid_argument*>(&e) || dynamic_cast<const dsarl::model::ModelError*>(&e) ||
-                       dynamic_cast<const dsarl::codegen::CodegenError*>(&e);
-    return usage ? 2 : 1;
+    return dsarl::tools::is_usage_error(e) ? dsarl::tools::kExitUsage : 1;
   }
 }

@@ -13,6 +13,7 @@
 #include "dsarl/sim/open_bus.hpp"
 #include "dsarl/tools/fil.hpp"
 #include "process_kernel.hpp"
+#include "program_exit.hpp"
 #include "stop_signal.hpp"
 
 int main(int argc, char** argv) {
@@ -36,7 +37,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1u, 100u))
       ->capture_default_str();
   tools::add_process_kernel_options(app, kernel_options);
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = tools::parse_command_line(app, argc, argv, "dsarl-firmware"); code >= 0) return code;
   config.node = static_cast<std::uint8_t>(node);
 
   tools::stop_on_sigint_and_sigterm();
@@ -56,21 +57,21 @@ int main(int argc, char** argv) {
     const sim::FirmwareLoopReport r = sim::run_firmware_loop(*bus, core, lo, stop);
     const fw::FirmwareCounters& c = core.counters();
     const sim::BusStats s = bus->stats();
-    std::printf("firmware node %d: state %d faults 0x%02x; %u snapshots answered, %u rejected, %u commands sent (%u safe/idle), "
+    const can::RejectCounters& rj = core.rejects();
+    std::printf("firmware node %d: state %d faults 0x%02x; %u snapshots answered, %u rejected (crc %u, sequence %u, incomplete %u, "
+                "stale %u, range %u, malformed %u), %u commands sent (%u safe/idle), "
                 "%u error frames, %u resets, %u missed periods, %u deadline misses; bus: %llu received, %llu sent, %llu send "
                 "failures, %llu receive errors, %llu kernel drops; %llu periods\n",
-                node, static_cast<int>(core.state()), core.faults(), c.snapshots_accepted, c.rejected, c.commands_sent,
+                node, static_cast<int>(core.state()), core.faults(), c.snapshots_accepted, c.rejected, rj.crc, rj.sequence,
+                rj.incomplete, rj.stale, rj.range, rj.malformed, c.commands_sent,
                 c.safe_stop_commands, c.error_frames, c.resets, c.missed_periods, c.deadline_misses,
                 static_cast<unsigned long long>(s.received), static_cast<unsigned long long>(s.sent),
                 static_cast<unsigned long long>(r.send_failures), static_cast<unsigned long long>(r.receive_errors),
                 static_cast<unsigned long long>(s.receive_drops), static_cast<unsigned long long>(r.periods));
     if (!r.last_error.empty()) std::printf("last bus error: %s\n", r.last_error.c_str());
     return 0;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "dsarl-firmware: %s\n", e.what());
-    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dsarl-firmware: %s\n", e.what());
-    return 1;
+    return tools::is_usage_error(e) ? tools::kExitUsage : 1;
   }
 }

@@ -28,6 +28,7 @@
 #include "dsarl/tools/tables.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
 #include "fil_command.hpp"
+#include "program_exit.hpp"
 #ifdef DSARL_HAVE_TORCH
 #include "dsarl/model/crowdnav_import.hpp"
 #include "dsarl/trainer/trainer.hpp"
@@ -37,7 +38,7 @@ namespace {
 
 // Exit codes: 0 success, 1 runtime failure (I/O, scene), 2 bad usage, config or weights file.
 constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
+using dsarl::tools::kExitUsage;
 
 struct WorldArgs {
   std::string setting = "invisible";
@@ -589,18 +590,9 @@ int main(int argc, char** argv) {
       return kExitUsage;
 #endif
     }
-  } catch (const dsarl::codegen::CodegenError& e) {  // a model the codegen cannot convert, naming the layer
+  } catch (const std::exception& e) {  // usage: a bad option value, config, weights file (naming the field) or an unconvertible model
     std::fprintf(stderr, "dsarl: error: %s\n", e.what());
-    return kExitUsage;
-  } catch (const dsarl::model::ModelError& e) {  // a bad weights file: one line naming the field
-    std::fprintf(stderr, "dsarl: error: %s\n", e.what());
-    return kExitUsage;
-  } catch (const std::invalid_argument& e) {  // bad option value or config (ConfigError included)
-    std::fprintf(stderr, "dsarl: error: %s\n", e.what());
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "dsarl: error: %s\n", e.what());
-    return kExitFailure;
+    return dsarl::tools::is_usage_error(e) ? kExitUsage : kExitFailure;
   }
   return kExitFailure;
 }
