@@ -36,8 +36,9 @@ if(Torch_FOUND)
 endif()
 # dsarl-fil built around the test kernel below, run by the CLI tests.
 dsarl_fil_program(dsarl_test_fil KERNEL dsarl_test_kernel_dsarl_q16 NAME dsarl_invisible_q16)
-target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_FIL_PROGRAM="$<TARGET_FILE:dsarl_test_fil>")
-add_dependencies(dsarl_cli_tests dsarl_test_fil)
+target_compile_definitions(dsarl_cli_tests PRIVATE DSARL_FIL_PROGRAM="$<TARGET_FILE:dsarl_test_fil>"
+  DSARL_PLANT_PROGRAM="$<TARGET_FILE:dsarl_vcan_plant>")
+add_dependencies(dsarl_cli_tests dsarl_test_fil dsarl_vcan_plant)
 dsarl_warnings(dsarl_cli_tests)
 gtest_discover_tests(dsarl_cli_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
@@ -115,16 +116,13 @@ target_link_libraries(dsarl_vcan_tests PRIVATE dsarl_sim GTest::gtest_main)
 dsarl_warnings(dsarl_vcan_tests)
 gtest_discover_tests(dsarl_vcan_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 # The guest runs this build's binaries as they are (sanitized ones with their
-# runtimes); under ASan the lockstep comparison is 12 cases instead of 50,
-# since emulation and the sanitizer multiply (a release decision under TCG
-# already takes ~150 ms on the 2-core development machine).
-if(DSARL_SANITIZE)
-  set(DSARL_VCAN_CASES 12)
-else()
-  set(DSARL_VCAN_CASES 50)
-endif()
+# runtimes). Its 50-case lockstep comparison is against in-process runs
+# computed natively beforehand, so the guest's time goes to the bus run
+# (~0.25 s an emulated decision, sanitized or not; the 50 cases took 1119 s
+# on the loaded 2-core development machine). COST: start it first,
+# so the rest of the suite runs beside it.
 add_test(NAME vcan_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/run_vm_tests.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(vcan_suite PROPERTIES TIMEOUT 1500 ENVIRONMENT "DSARL_VCAN_CASES=${DSARL_VCAN_CASES}")
+set_tests_properties(vcan_suite PROPERTIES TIMEOUT 3000 COST 100000 ENVIRONMENT "DSARL_VCAN_CASES=50;DSARL_VCAN_TIMEOUT=2700")
 # The same programs with the generated q16 DSARL kernel built in (--kernel
 # generated): no calibration at start-up, which takes a minute under QEMU TCG.
 foreach(program firmware plant)

@@ -95,6 +95,7 @@ Vec2d BusPlantPolicy::act(CrowdWorld& world) {
   if (!expect_answer) ++stats_.faulted_steps;
   const auto echo = static_cast<std::uint8_t>(sequence_ & 0xFFU);
   bool answered = false, fault_stop = false;
+  const std::size_t heard_before = commands_.size();
   Vec2d v{0.0, 0.0};  // no answer: the robot stands for this step
   const double end = monotonic_now_s() + (expect_answer ? options_.reply_timeout_s : options_.period_s);
   while (!answered && !fault_stop) {
@@ -110,6 +111,11 @@ Vec2d BusPlantPolicy::act(CrowdWorld& world) {
     if (r.status == ReceiveStatus::kFrame) handle(r.frame, echo, &answered, &v, expect_answer ? &fault_stop : nullptr);
   }
   if (fault_stop && !answered) ++stats_.fault_stops;
+  if (!expect_answer) {
+    for (std::size_t i = heard_before; i < commands_.size(); ++i) {
+      if (commands_[i].mode == can::CommandMode::kPolicy) ++stats_.faulted_policy_commands;
+    }
+  }
   return v;
 }
 

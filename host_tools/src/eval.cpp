@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -130,6 +131,43 @@ nlohmann::json to_json(const EvalReport& r) {
                 {"mean_danger_distance", s.mean_danger_dist},
                 {"min_separation", finite_or_null(s.min_separation)}}},
               {"cases", cases}};
+}
+
+std::vector<sim::EpisodeRecord> records_from_json(const nlohmann::json& report) {
+  using nlohmann::json;
+  if (!report.is_object() || !report.contains("cases") || !report.at("cases").is_array()) {
+    throw std::invalid_argument("not an evaluation report: no \"cases\" array");
+  }
+  std::vector<sim::EpisodeRecord> records;
+  for (const json& c : report.at("cases")) {
+    const std::string where = "case " + std::to_string(records.size());
+    auto number = [&](const char* key) -> const json& {
+      if (!c.is_object() || !c.contains(key) || !c.at(key).is_number()) throw std::invalid_argument(where + ": \"" + key + "\" must be a number");
+      return c.at(key);
+    };
+    sim::EpisodeRecord r;
+    r.index = number("index").get<std::uint32_t>();
+    r.seed = number("seed").get<std::uint32_t>();
+    const std::string outcome = c.value("outcome", std::string());
+    bool known = false;
+    for (sim::EpisodeOutcome o : {sim::EpisodeOutcome::kSuccess, sim::EpisodeOutcome::kCollision, sim::EpisodeOutcome::kTimeout}) {
+      if (outcome == sim::to_string(o)) {
+        r.outcome = o;
+        known = true;
+      }
+    }
+    if (!known) throw std::invalid_argument(where + ": \"outcome\" must be success, collision or timeout");
+    r.time = number("time").get<double>();
+    r.reward = number("reward").get<double>();
+    r.reward_crowdnav = number("reward_crowdnav").get<double>();
+    r.reward_paper = number("reward_paper").get<double>();
+    r.steps = number("steps").get<int>();
+    r.danger_steps = number("danger_steps").get<int>();
+    const json& sep = c.contains("min_separation") ? c.at("min_separation") : json();
+    r.min_separation = sep.is_null() ? std::numeric_limits<double>::infinity() : number("min_separation").get<double>();
+    records.push_back(r);
+  }
+  return records;
 }
 
 std::string table_header() {

@@ -8,17 +8,24 @@
 // (lockstep, as `dsarl fil --fault`): the plant injects drops, corruption,
 // delays, stale data, floods, bus-off error frames or resets from its own
 // process; with faults the in-process comparison is skipped (the faulted
-// episodes differ by design).
+// episodes differ by design). --reference-out FILE computes only the
+// in-process run (no bus) and writes its cases; --expect FILE compares the
+// bus run with such a file instead of computing it here (an emulated guest
+// thus spends its time on the bus run; the comparison then spans machines).
 #include <atomic>
 #include <cstdio>
 #include <exception>
+#include <fstream>
 #include <future>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
+#include "dsarl/codegen/emit.hpp"
+#include "dsarl/model/model.hpp"
 #include "dsarl/sim/bus_plant.hpp"
 #include "dsarl/sim/firmware_loop.hpp"
 #include "dsarl/sim/open_bus.hpp"
@@ -26,6 +33,7 @@
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/fil.hpp"
 #include "process_kernel.hpp"
+#include "program_exit.hpp"
 #include "stop_signal.hpp"
 
 int main(int argc, char** argv) {
@@ -42,6 +50,7 @@ int main(int argc, char** argv) {
   int periods = 100;
   double period_ms = 0;
   std::vector<std::string> faults;
+  std::string reference_out, expect;
   tools::ProcessKernelOptions kernel_options;
   app.add_option("--bus", bus_spec, "socketcan:IFACE or inprocess")->capture_default_str();
   app.add_option("--node", node, "the firmware node to drive (0..15)")->check(CLI::Range(0, 15))->capture_default_str();
@@ -51,7 +60,13 @@ int main(int argc, char** argv) {
   app.add_option("--cases", count, "number of cases (lockstep)")->check(CLI::Range(1u, 1000000u))->capture_default_str();
   app.add_option("--reply-timeout-ms", reply_timeout_ms, "lockstep: wait this long for each answer")->check(CLI::Range(1.0, 600000.0))->capture_default_str();
   app.add_option("--wait-firmware-s", wait_firmware_s, "wait this long for the node's first status frame")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
-  app.add_flag("--no-compare", no_compare, "skip the in-process run");
+  auto* no_compare_flag = app.add_flag("--no-compare", no_compare, "skip the in-process run");
+  auto* reference_out_opt =
+      app.add_option("--reference-out", reference_out, "compute only the in-process run (no bus) and write its cases to this JSON file, for --expect");
+  app.add_option("--expect", expect, "compare the bus run with the in-process cases in this file (from --reference-out) instead of computing them")
+      ->check(CLI::ExistingFile)
+      ->excludes(reference_out_opt)
+      ->excludes(no_compare_flag);
   app.add_flag("--reset", reset, "send a Reset first (clears a latched fault)");
   app.add_flag("--quiet-cases", quiet_cases, "no line per case");
   app.add_option("--fault", faults, "lockstep: inject KIND@STEP[+COUNT] in every episode, e.g. drop@10+3 (kinds as dsarl fil --fault)");
@@ -59,7 +74,7 @@ int main(int argc, char** argv) {
   app.add_option("--periods", periods, "real-time mode: periods to run")->check(CLI::Range(1, 10000000))->capture_default_str();
   app.add_option("--period-ms", period_ms, "real-time mode: period (default: the world's time step)")->check(CLI::Range(1.0, 10000.0));
   tools::add_process_kernel_options(app, kernel_options);
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = tools::parse_command_line(app, argc, argv, "dsarl-plant"); code >= 0) return code;
 
   tools::stop_on_sigint_and_sigterm();
   const std::atomic<bool>& stop = tools::stop_requested();
@@ -68,6 +83,79 @@ int main(int argc, char** argv) {
     const sim::Phase ph = tools::parse_phase(phase);
     tools::validate_case_range(ph, first, count);
     const sim::WorldConfig config = tools::default_world(kernel_options.policy);
+    const bool reference_file = !reference_out.empty() || !expect.empty();
+    if (reference_file && (realtime || !faults.empty())) {
+      throw std::invalid_argument("--reference-out/--expect: the in-process comparison is of fault-free lockstep runs (drop --realtime and --fault)");
+    }
+    if (!faults.empty()) no_compare = true;
+    tools::EvalOptions eo;
+    eo.policy = kernel_options.policy;
+    eo.phase = ph;
+    eo.first = first;
+    eo.count = count;
+    eo.progress = false;
+
+    // The in-process run: the same kernel deciding on the frames' quantization.
+    tools::ProcessKernel kernel;
+    auto in_process_options = [&]() {
+      kernel = tools::load_process_kernel(kernel_options);
+      const fw::DecisionKernel k = kernel.kernel();
+      tools::EvalOptions io = eo;
+      io.policy_factory = [k, &stop]() -> std::unique_ptr<sim::RobotPolicy> {
+        struct Stoppable final : sim::RobotPolicy {  // a signal also ends the reference run
+          sim::BusQuantizedPolicy inner;
+          const std::atomic<bool>& stop;
+          Stoppable(fw::DecisionKernel kernel, const std::atomic<bool>& s) : inner("in-process", kernel), stop(s) {}
+          std::string name() const override { return inner.name(); }
+          sim::Vec2d act(sim::CrowdWorld& w) override {
+            if (stop.load()) throw sim::PlantStopped();
+            return inner.act(w);
+          }
+        };
+        return std::make_unique<Stoppable>(k, stop);
+      };
+      return io;
+    };
+    // What makes two in-process runs the same, wherever the weights file lies.
+    const nlohmann::json kernel_identity = {
+        {"weights_fingerprint", codegen::fingerprint_of(model::read_weights_file(kernel_options.policy))},
+        {"kernel", kernel_options.kernel},
+        {"engine", kernel_options.engine},
+        {"calibration_episodes", kernel_options.calibration_episodes},
+        {"max_humans", kernel_options.max_humans}};
+    if (!reference_out.empty()) {
+      const tools::EvalReport r = tools::run_eval(config, in_process_options());
+      nlohmann::json j = tools::to_json(r);
+      j["plant_kernel"] = kernel_identity;
+      std::ofstream out(reference_out, std::ios::trunc);
+      if (!(out << j.dump(1) << "\n")) throw std::runtime_error(reference_out + ": cannot write");
+      std::printf("%s\n%s\nwrote %s (%zu cases, %.1f s wall)\n", tools::table_header().c_str(),
+                  tools::table_row("in-process (frame quantization)", r.summary).c_str(), reference_out.c_str(), r.records.size(),
+                  r.wall_seconds);
+      return 0;
+    }
+    std::vector<sim::EpisodeRecord> expected;
+    if (!expect.empty()) {
+      std::ifstream in(expect);
+      nlohmann::json j;
+      try {
+        j = nlohmann::json::parse(in);
+        expected = tools::records_from_json(j);
+      } catch (const std::exception& e) {
+        throw std::invalid_argument("--expect " + expect + ": " + e.what());
+      }
+      const bool same_run = j.value("plant_kernel", nlohmann::json()) == kernel_identity && j.value("phase", "") == sim::to_string(ph) &&
+                            j.value("first", -1L) == static_cast<long>(first) && j.value("count", -1L) == static_cast<long>(count) &&
+                            expected.size() == count;
+      if (!same_run) {
+        throw std::invalid_argument("--expect " + expect + ": it holds " + j.value("phase", "?") + " cases " +
+                                    std::to_string(j.value("first", -1L)) + " (+" + std::to_string(expected.size()) + ") of " +
+                                    j.value("plant_kernel", nlohmann::json()).dump() + "; this run is " + sim::to_string(ph) +
+                                    " cases " + std::to_string(first) + " (+" + std::to_string(count) + ") of " +
+                                    kernel_identity.dump() + " (rerun --reference-out with the same options)");
+      }
+    }
+
     sim::BusOpenOptions bo;
     bo.fd = fd;
     bo.filters = sim::plant_receive_filters(static_cast<std::uint8_t>(node));
@@ -80,7 +168,6 @@ int main(int argc, char** argv) {
     po.period_s = config.time_step;
     for (const std::string& f : faults) po.faults.push_back(sim::parse_fault_window(f));
     if (!faults.empty() && realtime) throw std::invalid_argument("--fault: fault injection runs in lockstep mode only (drop --realtime)");
-    if (!faults.empty()) no_compare = true;
     auto plant = std::make_shared<sim::BusPlantPolicy>("plant", *bus, po);
     if (wait_firmware_s > 0 && !plant->wait_for_firmware(wait_firmware_s)) {
       std::fprintf(stderr, "dsarl-plant: no status frame from node %d on %s within %.0f s (is dsarl-firmware --node %d running?)\n", node,
@@ -108,12 +195,6 @@ int main(int argc, char** argv) {
       return stop.load() ? 130 : 0;
     }
 
-    tools::EvalOptions eo;
-    eo.policy = kernel_options.policy;
-    eo.phase = ph;
-    eo.first = first;
-    eo.count = count;
-    eo.progress = false;
     eo.policy_factory = [plant]() -> std::unique_ptr<sim::RobotPolicy> {
       struct Ref final : sim::RobotPolicy {
         std::shared_ptr<sim::BusPlantPolicy> p;
@@ -128,25 +209,9 @@ int main(int argc, char** argv) {
     // The in-process reference runs beside the bus run (its own thread: the
     // bus run only waits for the firmware, which decides in its own process).
     std::future<tools::EvalReport> reference;
-    tools::ProcessKernel kernel;
-    if (!no_compare) {
-      kernel = tools::load_process_kernel(kernel_options);
-      const fw::DecisionKernel k = kernel.kernel();
-      tools::EvalOptions io = eo;
-      io.policy_factory = [k, &stop]() -> std::unique_ptr<sim::RobotPolicy> {
-        struct Stoppable final : sim::RobotPolicy {  // a signal also ends the reference run
-          sim::BusQuantizedPolicy inner;
-          const std::atomic<bool>& stop;
-          Stoppable(fw::DecisionKernel kernel, const std::atomic<bool>& s) : inner("in-process", kernel), stop(s) {}
-          std::string name() const override { return inner.name(); }
-          sim::Vec2d act(sim::CrowdWorld& w) override {
-            if (stop.load()) throw sim::PlantStopped();
-            return inner.act(w);
-          }
-        };
-        return std::make_unique<Stoppable>(k, stop);
-      };
-      reference = std::async(std::launch::async, [config, io] { return tools::run_eval(config, io); });
+    const bool compute_reference = !no_compare && expect.empty();
+    if (compute_reference) {
+      reference = std::async(std::launch::async, [config, io = in_process_options()] { return tools::run_eval(config, io); });
     }
     const tools::EvalReport over_bus = tools::run_eval(config, eo);
     const sim::BusPlantStats& s = plant->stats();
@@ -156,22 +221,25 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%s\n%s\n", tools::table_header().c_str(), tools::table_row("over the bus (" + bus_spec + ")", over_bus.summary).c_str());
-    std::printf("plant node %d: %.1f s wall for %zu cases over the bus; %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures, %llu faulted steps, %llu fault stops; "
+    std::printf("plant node %d: %.1f s wall for %zu cases over the bus; %llu snapshots sent, %llu answered, %llu unanswered, %llu other commands, %llu bad, %llu send failures, %llu faulted steps, %llu fault stops, %llu policy commands on faulted steps; "
                 "firmware status: state %d faults 0x%02x rejected %u\n",
                 node, over_bus.wall_seconds, over_bus.records.size(), static_cast<unsigned long long>(s.snapshots_sent),
                 static_cast<unsigned long long>(s.answers),
                 static_cast<unsigned long long>(s.unanswered), static_cast<unsigned long long>(s.other_commands),
                 static_cast<unsigned long long>(s.bad_commands), static_cast<unsigned long long>(s.send_failures),
                 static_cast<unsigned long long>(s.faulted_steps), static_cast<unsigned long long>(s.fault_stops),
+                static_cast<unsigned long long>(s.faulted_policy_commands),
                 static_cast<int>(s.last_status.state), s.last_status.faults, s.last_status.rejected_snapshots);
-    int rc = s.unanswered == 0 && s.send_failures == 0 ? 0 : 1;
+    int rc = s.unanswered == 0 && s.send_failures == 0 && s.faulted_policy_commands == 0 ? 0 : 1;
     if (!no_compare) {
-      const tools::EvalReport in_process = reference.get();
+      if (compute_reference) expected = reference.get().records;
       std::size_t same = 0;
-      std::printf("%s\n", tools::table_row("in-process (frame quantization)", in_process.summary).c_str());
+      std::printf("%s\n", tools::table_row(expect.empty() ? "in-process (frame quantization)" : "in-process, from " + expect,
+                                            sim::summarize(expected, config))
+                               .c_str());
       std::printf("differ:");
       for (std::size_t i = 0; i < over_bus.records.size(); ++i) {
-        if (i < in_process.records.size() && tools::same_episode(over_bus.records[i], in_process.records[i])) {
+        if (i < expected.size() && tools::same_episode(over_bus.records[i], expected[i])) {
           ++same;
         } else {
           std::printf(" %u", over_bus.records[i].index);
@@ -184,11 +252,8 @@ int main(int argc, char** argv) {
   } catch (const sim::PlantStopped& e) {
     std::fprintf(stderr, "dsarl-plant: %s\n", e.what());
     return 130;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "dsarl-plant: %s\n", e.what());
-    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dsarl-plant: %s\n", e.what());
-    return 1;
+    return tools::is_usage_error(e) ? tools::kExitUsage : 1;
   }
 }

@@ -15,6 +15,8 @@
 
 #include "dsarl/runtime/can_protocol.hpp"
 #include "dsarl/sim/candump_log.hpp"
+#include "dsarl/tools/eval.hpp"
+#include "dsarl/tools/fil.hpp"
 #include "../unit/can_examples.hpp"
 
 namespace {
@@ -336,6 +338,44 @@ TEST(CliFil, GeneratedKernelInTheFirmwareMatchesTheInMemoryQuantization) {
   EXPECT_EQ(j.at("firmware_kernel"), "generated: dsarl_generated::dsarl_invisible_q16");
   EXPECT_TRUE(j.at("mismatched_cases").empty());
   EXPECT_EQ(j.at("fil").at("cases").size(), 8u);
+}
+
+// dsarl-plant --reference-out: the in-process run the vcan suite's guest
+// compares with (--expect). Its cases must equal dsarl-fil's firmware in the
+// loop (the same generated kernel behind an in-process bus), and --expect
+// refuses a file that is not for this run or not a report.
+TEST(CliPlant, ReferenceRunEqualsTheFirmwareInTheLoopAndExpectChecksTheFile) {
+  const auto reference = temp_dir() / "plant_reference.json";
+  const auto fil = temp_dir() / "plant_fil.json";
+  const std::string policy = "--policy " + weights_file("dsarl_invisible.json") + " --kernel generated";
+  CliRun r = run_program(DSARL_PLANT_PROGRAM, policy + " --first 3 --cases 4 --reference-out " + reference.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --first 3 --cases 4 --quiet --no-compare --json " +
+                                         fil.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream rin(reference), fin(fil);
+  const nlohmann::json rj = nlohmann::json::parse(rin), fj = nlohmann::json::parse(fin);
+  const auto from_plant = dsarl::tools::records_from_json(rj);
+  const auto from_fil = dsarl::tools::records_from_json(fj.at("fil"));
+  ASSERT_EQ(from_plant.size(), 4u);
+  ASSERT_EQ(from_fil.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(from_plant[i].index, 3 + i);
+    EXPECT_TRUE(dsarl::tools::same_episode(from_plant[i], from_fil[i])) << "case " << from_plant[i].index;
+  }
+  EXPECT_EQ(rj.at("plant_kernel").at("kernel"), "generated");
+
+  r = run_program(DSARL_PLANT_PROGRAM, policy + " --first 3 --cases 5 --expect " + reference.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("rerun --reference-out with the same options"), std::string::npos) << r.output;
+  const auto broken = temp_dir() / "plant_reference_broken.json";
+  std::ofstream(broken) << R"({"cases": [{"index": 3, "seed": 1003, "outcome": "arrived"}]})";
+  r = run_program(DSARL_PLANT_PROGRAM, policy + " --first 3 --cases 1 --expect " + broken.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("case 0: \"outcome\" must be success, collision or timeout"), std::string::npos) << r.output;
+  r = run_program(DSARL_PLANT_PROGRAM, policy + " --cases 1 --expect " + reference.string() + " --no-compare");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("excludes"), std::string::npos) << r.output;
 }
 
 TEST(CliFil, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {

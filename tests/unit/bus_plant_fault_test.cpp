@@ -45,7 +45,7 @@ struct FaultRun {
   can::RejectCounters rejects;
 };
 
-FaultRun run_with(std::vector<FaultWindow> faults, int steps) {
+FaultRun run_with(std::vector<FaultWindow> faults, int steps, std::uint32_t max_snapshot_age_ms = 40) {
   auto hub = InProcessBusHub::create();
   hub->use_monotonic_clock();
   auto firmware_bus = hub->open_endpoint();
@@ -53,7 +53,7 @@ FaultRun run_with(std::vector<FaultWindow> faults, int steps) {
   firmware_bus->set_filters(firmware_receive_filters(kNode), true);
   fw::FirmwareConfig config;
   config.node = kNode;
-  config.max_snapshot_age_ms = 40;  // < kPeriod: a snapshot one period late is stale
+  config.max_snapshot_age_ms = max_snapshot_age_ms;  // 40 < kPeriod: a snapshot one period late is stale
   fw::FirmwareCore<> core(config, {&moving_kernel, nullptr}, {&monotonic_us, nullptr});
   std::atomic<bool> stop{false};
   FirmwareLoopOptions lo;
@@ -144,7 +144,17 @@ TEST(BusPlantFaults, DelayedOrStaleDataNeverGetsANonZeroCommand) {
     }
     EXPECT_GE(r.rejects.stale, 4) << to_string(kind);
     EXPECT_EQ(r.stats.unanswered, 0u) << to_string(kind);
+    EXPECT_EQ(r.stats.faulted_policy_commands, 0u) << to_string(kind);
   }
+}
+
+// The plant's own check (dsarl-plant fails a run on it): a firmware that
+// trusted old data would answer it with motion on a faulted step.
+TEST(BusPlantFaults, PolicyCommandsOnFaultedStepsAreCountedByThePlant) {
+  const FaultRun r = run_with({{FaultKind::kStale, 5, 3}}, 9, /*max_snapshot_age_ms=*/60000);
+  EXPECT_EQ(r.rejects.stale, 0);
+  EXPECT_EQ(r.stats.faulted_steps, 3u);
+  EXPECT_EQ(r.stats.faulted_policy_commands, 3u) << "each stale snapshot answered";
 }
 
 TEST(BusPlantFaults, BusOffErrorFrameLatchesAFaultUntilReset) {

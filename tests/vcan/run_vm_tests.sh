@@ -3,7 +3,7 @@
 # - Host with a vcan0 interface: runs the suite directly.
 # - Host without CAN (socket(AF_CAN) fails): boots Debian's stock kernel
 #   under QEMU TCG with a busybox initramfs holding the CAN modules (can,
-#   can-raw, can-dev, vcan), our programs and can-utils, each with the
+#   can-raw, can-dev, vcan), our programs, can-utils and tc, each with the
 #   libraries ldd lists (so ASan builds work too), and runs the suite there.
 #   The guest has no network (-nic none); vcan0 lives inside it.
 # Files the suite writes to /out are printed on the console between markers
@@ -15,7 +15,7 @@
 #   tests/dsarl_vcan_tests of one build.
 # env: DSARL_VCAN_CACHE  kernel package cache (default SOURCE_DIR/build/vcan-cache)
 #      DSARL_VCAN_WORK   initramfs and console log (default BIN_DIR/vcan-vm)
-#      DSARL_VCAN_TIMEOUT seconds for the whole VM run (default 1400)
+#      DSARL_VCAN_TIMEOUT seconds for the whole VM run (default 2700)
 #      DSARL_VCAN_MODE   auto (default), direct or vm
 #      DSARL_VCAN_CASES  cases of the lockstep comparison (default 50)
 #      DSARL_VCAN_IN_MEMORY=1  also run dsarl-firmware with its kernel quantized at start-up (slow under TCG)
@@ -28,7 +28,7 @@ bin_dir=$(cd "$1" && pwd)
 src_dir=$(cd "$2" && pwd)
 cache=${DSARL_VCAN_CACHE:-$src_dir/build/vcan-cache}
 work=${DSARL_VCAN_WORK:-$bin_dir/vcan-vm}
-vm_timeout=${DSARL_VCAN_TIMEOUT:-1400}
+vm_timeout=${DSARL_VCAN_TIMEOUT:-2700}
 mode=${DSARL_VCAN_MODE:-auto}
 started=$(date +%s)
 
@@ -39,8 +39,23 @@ for p in "${programs[@]}"; do
 done
 weights=$src_dir/weights/dsarl_invisible.json
 
-rm -rf "$work/out"
-mkdir -p "$work/out"
+rm -rf "$work/out" "$work/ref"
+mkdir -p "$work/out" "$work/ref"
+
+# The in-process runs the suite's lockstep test compares with, computed
+# natively here by the same plant program (both at once: two cores).
+cases=${DSARL_VCAN_CASES:-50}
+half=$((cases / 2))
+reference() {  # NODE FIRST COUNT
+  "$bin_dir/tests/dsarl_vcan_plant" --policy "$weights" --kernel generated --first "$2" --cases "$3" \
+    --reference-out "$work/ref/lockstep_node$1.json" >"$work/ref/lockstep_node$1.txt" 2>&1
+}
+reference 2 0 $half & r2=$!
+reference 3 $half $((cases - half)) & r3=$!
+if ! wait $r2 || ! wait $r3; then
+  echo "vcan: the host-side in-process runs failed:" >&2; cat "$work/ref/"*.txt >&2; exit 1
+fi
+echo "vcan: in-process runs of $cases cases computed on the host ($(($(date +%s) - started)) s)"
 
 host_checks() {  # on the files the suite exported
   local log=$work/out/session.log decoded=$work/out/session.decoded
@@ -62,7 +77,7 @@ host_checks() {  # on the files the suite exported
 if [[ $mode == direct || ( $mode == auto && -e /sys/class/net/vcan0 ) ]]; then
   echo "vcan: host has vcan0: running the suite directly"
   set +e
-  BIN="$bin_dir" WEIGHTS="$weights" OUT="$work/out" IFACE=vcan0 bash "$src_dir/tests/vcan/vcan_suite.sh" | tee "$work/console.log"
+  DSARL_VCAN_CASES=$cases BIN="$bin_dir" WEIGHTS="$weights" OUT="$work/out" REF_DIR="$work/ref" IFACE=vcan0 bash "$src_dir/tests/vcan/vcan_suite.sh" | tee "$work/console.log"
   rc=${PIPESTATUS[0]}
   host_checks; hrc=$?
   set -e
@@ -74,6 +89,7 @@ fi
 # ---- the kernel: Debian's stock package, resolved at run time, cached
 command -v qemu-system-x86_64 >/dev/null || { echo "vcan: qemu-system-x86_64 missing (apt-get install qemu-system-x86)" >&2; exit 1; }
 [[ -x /bin/busybox ]] || { echo "vcan: /bin/busybox missing (apt-get install busybox-static)" >&2; exit 1; }
+[[ -x /usr/sbin/tc ]] || { echo "vcan: /usr/sbin/tc missing (apt-get install iproute2)" >&2; exit 1; }
 mkdir -p "$cache"
 pkg=$(apt-cache depends linux-image-amd64 | awk '/Depends: linux-image-[0-9]/{print $2; exit}')
 [[ -n $pkg ]] || { echo "vcan: apt-cache cannot resolve linux-image-amd64" >&2; exit 1; }
@@ -90,7 +106,7 @@ kmods=$kroot/lib/modules/$kv/kernel
 # ---- the initramfs
 root=$work/initrd
 rm -rf "$root"
-mkdir -p "$root"/{bin,mods,proc,sys,dev,tmp,out,weights,suite}
+mkdir -p "$root"/{bin,mods,proc,sys,dev,tmp,out,weights,suite,ref}
 cp /bin/busybox "$root/bin/"
 cp "$kmods/drivers/net/can/dev/can-dev.ko" "$kmods/drivers/net/can/vcan.ko" "$kmods/net/can/can.ko" "$kmods/net/can/can-raw.ko" "$root/mods/"
 copy_with_libs() {
@@ -102,8 +118,11 @@ copy_with_libs() {
     cp -L "$lib" "$root$lib"
   done
 }
-for p in "${programs[@]}" /usr/bin/candump /usr/bin/cansend /usr/bin/cangen /usr/bin/canplayer; do copy_with_libs "$p"; done
+for p in "${programs[@]}" /usr/bin/candump /usr/bin/cansend /usr/bin/cangen /usr/bin/canplayer /usr/sbin/tc; do copy_with_libs "$p"; done
+# iproute2's tc where the test looks for it (busybox's shell prefers its own tc applet).
+mkdir -p "$root/usr/sbin" && mv "$root/bin/tc" "$root/usr/sbin/tc"
 cp "$weights" "$root/weights/"
+cp "$work/ref/"*.json "$root/ref/"
 cp "$src_dir/tests/vcan/vcan_suite.sh" "$root/suite/"
 cat >"$root/init" <<'INIT'
 #!/bin/busybox sh
@@ -114,7 +133,7 @@ for m in can-dev vcan can can-raw; do insmod /mods/$m.ko || echo "insmod $m fail
 ip link add dev vcan0 type vcan && ip link set up vcan0
 ip link set lo up
 echo "=== guest up: $(uname -r), $(nproc) cpu"
-DSARL_VCAN_CASES=__CASES__ DSARL_VCAN_IN_MEMORY=__IN_MEMORY__ BIN=/bin WEIGHTS=/weights/dsarl_invisible.json OUT=/out IFACE=vcan0 sh /suite/vcan_suite.sh
+DSARL_VCAN_CASES=__CASES__ DSARL_VCAN_IN_MEMORY=__IN_MEMORY__ BIN=/bin WEIGHTS=/weights/dsarl_invisible.json OUT=/out REF_DIR=/ref IFACE=vcan0 sh /suite/vcan_suite.sh
 echo "=== rc=$?"
 for f in /out/*; do
   [ -f "$f" ] || continue
@@ -123,7 +142,7 @@ done
 echo "=== guest done"
 poweroff -f
 INIT
-sed -i "s/__CASES__/${DSARL_VCAN_CASES:-50}/; s/__IN_MEMORY__/${DSARL_VCAN_IN_MEMORY:-}/" "$root/init"
+sed -i "s/__CASES__/$cases/; s/__IN_MEMORY__/${DSARL_VCAN_IN_MEMORY:-}/" "$root/init"
 chmod +x "$root/init"
 (cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1 >"$work/initrd.gz")
 

@@ -4,7 +4,8 @@
 # POSIX sh (busybox in the guest). One "--- PASS|FAIL name" line per test,
 # a summary line, exit 1 if any test failed.
 # env: BIN (programs, also BIN/host_tools and BIN/tests), WEIGHTS (the
-# DSARL weights file), OUT (files to export), IFACE (vcan0).
+# DSARL weights file), OUT (files to export), IFACE (vcan0), REF_DIR
+# (optional: in-process runs of test 4 made elsewhere, see there).
 set -u
 IFACE=${IFACE:-vcan0}
 OUT=${OUT:-/tmp/vcan-out}
@@ -27,8 +28,9 @@ hexnode() { printf '%X' "$1"; }
 start_fw() {  # NODE [options]: firmware in the background, its pid in FW_PID_NODE
   n=$1; shift
   # Lockstep tests compare outcomes, not timing: a loaded emulated machine may
-  # pause a process longer than the default budget or snapshot age.
-  "$FW" $BUS --node "$n" $KERNEL --decision-budget-us 10000000 --max-age-ms 10000 "$@" >"$T/fw$n.txt" 2>&1 &
+  # pause a process longer than the default budget or snapshot age
+  # (FW_MAX_AGE_MS: a test of the age check sets its own).
+  "$FW" $BUS --node "$n" $KERNEL --decision-budget-us 10000000 --max-age-ms "${FW_MAX_AGE_MS:-10000}" "$@" >"$T/fw$n.txt" 2>&1 &
   eval "FW_PID_$n=$!"
 }
 wait_fw() {  # NODE: its first status frame (the kernel is loaded, the socket bound)
@@ -53,8 +55,11 @@ identical() {  # NODE CASES: the plant's report says every case matched
 echo "=== vcan suite on $IFACE ($(cat /sys/class/net/$IFACE/mtu 2>/dev/null) byte MTU)"
 
 # 1. The transport and the firmware core on the socket (GoogleTest).
-"$GTEST" --gtest_brief=1 2>&1 | tail -25
-check $? "gtest: SocketCAN bus (round trip, filters, FD, timestamps, error frames -> firmware fault, send failures, missing interface)"
+#    None may skip here: this is the real CAN stack they exist for.
+"$GTEST" --gtest_brief=1 >"$T/gtest.txt" 2>&1; rc=$?
+tail -25 "$T/gtest.txt"
+[ $rc -eq 0 ] && ! grep -q SKIPPED "$T/gtest.txt"
+check $? "gtest: SocketCAN bus (round trip, filters, FD, timestamps, error frames -> firmware fault, send failures on a down link and a full queue (ENOBUFS), missing interface), none skipped"
 
 # 2. can-utils as the plant: a hand-built snapshot (PROTOCOL.md) is answered.
 FW_GENERATED=$FW; KERNEL_GENERATED=$KERNEL
@@ -93,16 +98,23 @@ check $? "firmware: clean shutdown on SIGINT, counters report the error frame an
 
 # 4. Firmware and plant as separate processes, lockstep, >= 50 cases, split
 #    over two firmware nodes on one bus, their plants running at once.
+#    REF_DIR (run_vm_tests.sh): the in-process runs were computed natively
+#    on the host with the same program (dsarl-plant --reference-out), so the
+#    guest spends its time on the bus run and the comparison spans machines.
 cases=${DSARL_VCAN_CASES:-50}
 half=$((cases / 2))
+expect2=""; expect3=""; reference="computed here"
+if [ -n "${REF_DIR:-}" ]; then
+  expect2="--expect $REF_DIR/lockstep_node2.json"; expect3="--expect $REF_DIR/lockstep_node3.json"; reference="computed on the host"
+fi
 start_fw 2; start_fw 3
-plant 2 $half & p2=$!
-plant 3 $((cases - half)) --first $half & p3=$!
+plant 2 $half $expect2 & p2=$!
+plant 3 $((cases - half)) --first $half $expect3 & p3=$!
 wait $p2; r2=$?; wait $p3; r3=$?
 stop_fw 2; stop_fw 3
 for n in 2 3; do grep -E "^(over the bus|in-process|plant node|differ|case by case)" "$T/plant$n.txt"; done
 [ $r2 -eq 0 ] && [ $r3 -eq 0 ] && identical 2 $half && identical 3 $((cases - half))
-check $? "lockstep over vcan, two firmware nodes (2, 3) and two plants on one bus: all $cases cases identical to the in-process run"
+check $? "lockstep over vcan, two firmware nodes (2, 3) and two plants on one bus: all $cases cases identical to the in-process run ($reference)"
 if [ $r2 -ne 0 ] || [ $r3 -ne 0 ]; then cat "$T/fw2.txt" "$T/fw3.txt"; fi
 
 # 5. CAN FD snapshots (vcan's MTU is 72).
@@ -114,19 +126,25 @@ tail -3 "$T/plant7.txt"
 check $? "lockstep over vcan with CAN FD frames: 3 cases identical"
 
 # 5b. Faults injected by the plant, a separate process (dsarl-plant --fault):
-#     dropped snapshots, corrupted CRCs, a bus-off error frame, then a Reset.
-#     The firmware must reject and count each corrupted snapshot, miss the
-#     dropped periods, latch the fault and clear it on the Reset; the plant
-#     drives the episode to its end (exit 0). Delay and stale are covered in
-#     process: this firmware's 10 s snapshot age is for the loaded VM.
-start_fw 8
-plant 8 1 --fault drop@2+4 --fault corrupt@8+2 --fault bus-off@11 --fault reset@13; rc=$?
+#     dropped snapshots, corrupted CRCs, two delayed and two stale snapshots, a
+#     bus-off error frame, then a Reset. The firmware must reject and count
+#     each corrupted and each late or old snapshot, miss the dropped periods,
+#     latch the fault and clear it on the Reset; no policy command may come on
+#     a faulted step (the plant counts them and fails on any); the plant
+#     drives the episode to its end (exit 0). This node checks snapshot age
+#     at 150 ms (the firmware's default): each delayed snapshot is at least
+#     one 250 ms period late, each stale one 1 s old: 4 stale rejects.
+FW_MAX_AGE_MS=150; start_fw 8; unset FW_MAX_AGE_MS
+plant 8 1 --fault drop@2+4 --fault corrupt@8+2 --fault delay@11+2 --fault stale@15+2 --fault bus-off@18 --fault reset@20; rc=$?
 stop_fw 8 INT; frc=$?
 tail -2 "$T/plant8.txt"; cat "$T/fw8.txt"
 counter() { sed -n "s/.* \([0-9][0-9]*\) $1.*/\1/p" "$T/fw8.txt" | head -1; }
-[ $rc -eq 0 ] && [ $frc -eq 0 ] && [ "$(counter rejected)" -ge 2 ] && [ "$(counter 'missed periods')" -ge 2 ] &&
-  [ "$(counter 'error frames')" -eq 1 ] && [ "$(counter resets)" -eq 1 ]
-check $? "dsarl-plant --fault (drop, corrupt, bus-off, reset): corrupt snapshots rejected and counted, drops missed, fault latched and reset"
+reject() { sed -n "s/.*[( ]$1 \([0-9][0-9]*\).*/\1/p" "$T/fw8.txt" | head -1; }
+policy_on_faults=$(sed -n 's/.* \([0-9][0-9]*\) policy commands on faulted steps.*/\1/p' "$T/plant8.txt")
+echo "rejected: crc $(reject crc), stale $(reject stale), sequence $(reject sequence); policy commands on faulted steps: $policy_on_faults"
+[ $rc -eq 0 ] && [ $frc -eq 0 ] && [ "$(reject crc)" -ge 2 ] && [ "$(reject stale)" -ge 4 ] && [ "$(counter 'missed periods')" -ge 2 ] &&
+  [ "$(counter 'error frames')" -eq 1 ] && [ "$(counter resets)" -eq 1 ] && [ "$policy_on_faults" = 0 ]
+check $? "dsarl-plant --fault (drop, corrupt, delay, stale, bus-off, reset): corrupt, late and old snapshots rejected and counted, drops missed, no motion on a faulted step, fault latched and reset"
 
 # 6. candump -L captures a session; canplayer replays the plant's frames into
 #    a fresh firmware, which sends the same answers.

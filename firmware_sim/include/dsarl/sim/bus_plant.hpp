@@ -46,6 +46,8 @@ struct BusPlantStats {
   std::uint64_t unanswered = 0;           // lockstep: timed out
   std::uint64_t faulted_steps = 0;        // lockstep: a fault injected, no answer expected
   std::uint64_t fault_stops = 0;          // lockstep: the wait ended by a fault stop (latched fault)
+  std::uint64_t faulted_policy_commands = 0;  // lockstep: policy commands heard on a faulted step (must stay 0:
+                                              // motion from dropped, damaged, late or stale data)
   std::uint64_t other_commands = 0;       // valid commands not answering (safe-stop/fault every period, late ones)
   std::uint64_t bad_commands = 0;         // failed decode
   std::uint64_t send_failures = 0;

@@ -55,6 +55,11 @@ EvalReport run_eval(const sim::WorldConfig& config, const EvalOptions& options);
 
 nlohmann::json to_json(const EvalReport& report);
 
+// The cases of a to_json() report, as records again: exact, since JSON
+// numbers round-trip doubles (a null separation is infinity, no human).
+// Throws std::invalid_argument naming the case and field that is wrong.
+std::vector<sim::EpisodeRecord> records_from_json(const nlohmann::json& report);
+
 // The paper's table: header and one row (Success, Collision, Time (s), Reward)
 // plus timeout and discomfort frequency.
 std::string table_header();
