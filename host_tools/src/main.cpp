@@ -352,7 +352,7 @@ int main(int argc, char** argv) {
   trainc->add_option("--checkpoint", train_checkpoint, "checkpoint file (default: OUT.ckpt)");
   trainc->add_flag("--resume", train_resume, "continue from the checkpoint");
   trainc->add_option("--threads", train_threads, "libtorch threads")->check(CLI::Range(1, 64))->capture_default_str();
-  trainc->add_option("--max-minutes", train_max_minutes, "stop with a checkpoint after this long (0: no limit)")
+  trainc->add_option("--max-minutes", train_max_minutes, "stop with a checkpoint at the first IL epoch or RL episode boundary after this long (0: no limit)")
       ->check(CLI::Range(0.0, 1e6));
   trainc->add_flag("--quiet", train_quiet, "no progress line");
   int train_stop_at = 0;

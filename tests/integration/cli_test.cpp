@@ -219,6 +219,46 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
   EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
 }
 
+// An imitation phase stopped at epoch boundaries by --max-minutes and resumed
+// in new processes continues where it stopped: the same per-epoch losses and
+// weights as the uninterrupted run. (A resume that restarted IL would repeat
+// the demonstrations and epochs on top of the stopped weights and differ.)
+TEST(CliTrain, ResumedImitationEqualsTheUninterruptedOne) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny_il.json")
+      << R"({"il_episodes": 20, "il_epochs": 4, "rl_episodes": 2, "train_batches": 2, "batch_size": 50,)"
+      << R"( "val_cases": 0, "capacity": 3000})";
+  const std::string common = "train --policy dsarl --seed 7 --quiet --schedule " + (dir / "tiny_il.json").string();
+  CliRun r = run(common + " --out " + (dir / "il_whole.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // A limit of 6e-8 s is always over at the first check: each invocation stops
+  // at its first boundary (after the demonstrations, then after one epoch each).
+  const std::string split = common + " --out " + (dir / "il_split.json").string();
+  r = run(split + " --max-minutes 1e-9");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("(IL epoch 0 of 4 done, RL episode 0)"), std::string::npos) << r.output;
+  for (int done = 1; done <= 4; ++done) {
+    r = run(split + " --resume --max-minutes 1e-9");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("IL resumes at epoch " + std::to_string(done) + " of 4"), std::string::npos) << r.output;
+    if (done < 4) {
+      EXPECT_NE(r.output.find("(IL epoch " + std::to_string(done) + " of 4 done"), std::string::npos) << r.output;
+    }
+  }
+  // The fifth invocation ran the last epoch, ended IL and stopped before the first RL episode.
+  EXPECT_NE(r.output.find("(IL done, RL episode 0)"), std::string::npos) << r.output;
+  r = run(split + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("IL done, RL episode 0"), std::string::npos) << r.output;
+  std::ifstream a(dir / "il_whole.json"), b(dir / "il_split.json");
+  const auto ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+  const auto na = nlohmann::json::parse(ja["provenance"]["notes"].get<std::string>());
+  const auto nb = nlohmann::json::parse(jb["provenance"]["notes"].get<std::string>());
+  ASSERT_EQ(na["il_losses"].size(), 4u) << na.dump();
+  EXPECT_EQ(na["il_losses"], nb["il_losses"]);
+  EXPECT_EQ(ja["tensors"], jb["tensors"]);
+}
+
 TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   const auto dir = temp_dir() / "tables_weights";
   std::filesystem::create_directories(dir);

@@ -228,9 +228,15 @@ class Trainer {
 
   TrainResult stopped(TrainResult& r) {
     save_checkpoint();
-    std::fprintf(stderr, "[train] stopping early: checkpoint %s (IL %s, RL episode %d); rerun with --resume\n",
-                 checkpoint_.c_str(), il_done_ ? "done" : "in progress", rl_episode_);
+    std::fprintf(stderr, "[train] stopping early: checkpoint %s (%s, RL episode %d); rerun with --resume\n",
+                 checkpoint_.c_str(), il_state().c_str(), rl_episode_);
     return finish(r);
+  }
+
+  std::string il_state() const {
+    if (il_done_) return "IL done";
+    if (!il_demos_done_) return "IL not started";
+    return "IL epoch " + std::to_string(il_epoch_) + " of " + std::to_string(s_.il_epochs) + " done";
   }
 
   TrainResult finish(TrainResult& r) {
@@ -243,6 +249,7 @@ class Trainer {
     model_.provenance.created = iso_now();
     json notes = {{"il_loss_first_epoch", first_il_loss_},
                   {"il_loss_last_epoch", last_il_loss_},
+                  {"il_losses", il_losses_},
                   {"validation", history_},
                   {"rl_episodes_done", rl_episode_},
                   {"finished", r.finished}};
@@ -340,13 +347,12 @@ class Trainer {
     return batches > 0 ? total / batches : 0.0;
   }
 
-  bool imitation() {
-    // Demonstrations: the ORCA robot, with a safety margin when humans cannot see it.
+  // Demonstrations: the ORCA robot, with a safety margin when humans cannot see it.
+  void collect_demonstrations() {
     sim::OrcaRobotPolicy demonstrator(o_.env.robot_visible ? 0.0 : s_.il_safety_space);
     const int dim = model_.arch.input_dim();
     const std::size_t row_block = static_cast<std::size_t>(train_humans_) * dim;
     tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " IL demos", static_cast<unsigned>(s_.il_episodes), o_.progress);
-    int stored = 0;
     for (int k = 0; k < s_.il_episodes; ++k) {
       const Episode ep = run_episode(demonstrator, sim::Phase::kTrain, static_cast<std::uint32_t>(k), true, nullptr);
       if (ep.outcome != sim::EpisodeOutcome::kTimeout) {  // timeouts are never stored
@@ -359,25 +365,40 @@ class Trainer {
           ret[i] = acc;
         }
         for (std::size_t i = 0; i < steps; ++i) memory_->push(ep.rows.data() + i * row_block, static_cast<float>(ret[i]));
-        ++stored;
+        ++il_stored_;
       }
-      progress.update(static_cast<unsigned>(k + 1), "stored " + std::to_string(stored));
+      progress.update(static_cast<unsigned>(k + 1), "stored " + std::to_string(il_stored_));
     }
     progress.finish();
+    il_demos_done_ = true;
+  }
+
+  // Resumable at epoch granularity: a checkpoint taken at an epoch boundary
+  // holds the demonstrations (the memory), the parameters, the momentum and
+  // the shuffling generator, so the next epoch runs as it would have.
+  bool imitation() {
+    if (!il_demos_done_) {
+      collect_demonstrations();
+      if (out_of_time()) return false;
+    }
     tools::ProgressLine epochs("train " + std::string(model::to_string(o_.policy)) + " IL epochs", static_cast<unsigned>(s_.il_epochs), o_.progress);
+    epochs.set_already_done(static_cast<unsigned>(il_epoch_));
     const double epochs_start = elapsed();
-    for (int e = 0; e < s_.il_epochs; ++e) {
+    const int first_epoch = il_epoch_;
+    while (il_epoch_ < s_.il_epochs) {
       const double loss = optimize_epoch(s_.il_learning_rate);
-      il_epoch_seconds_ = (elapsed() - epochs_start) / (e + 1);
-      if (e == 0) first_il_loss_ = loss;
+      ++il_epoch_;
+      il_epoch_seconds_ = (elapsed() - epochs_start) / (il_epoch_ - first_epoch);
+      il_losses_.push_back(loss);
+      if (il_epoch_ == 1) first_il_loss_ = loss;
       last_il_loss_ = loss;
       char extra[64];
       std::snprintf(extra, sizeof extra, "loss %.5f", loss);
-      epochs.update(static_cast<unsigned>(e + 1), extra);
-      if (out_of_time()) return false;  // IL restarts on resume; a checkpoint keeps nothing half-done
+      epochs.update(static_cast<unsigned>(il_epoch_), extra);
+      if (il_epoch_ < s_.il_epochs && out_of_time()) return false;  // checkpointed at this epoch boundary
     }
     epochs.finish();
-    std::fprintf(stderr, "[train] IL: %d demonstrations stored (%lld samples), loss %.5f -> %.5f\n", stored,
+    std::fprintf(stderr, "[train] IL: %d demonstrations stored (%lld samples), loss %.5f -> %.5f\n", il_stored_,
                  static_cast<long long>(memory_->size()), first_il_loss_, last_il_loss_);
     sgd_.reset();  // CrowdNav builds a new optimizer for the RL learning rate
     return true;
@@ -474,6 +495,10 @@ class Trainer {
     std::ostringstream rng;
     rng << gen_;
     const json meta = {{"il_done", il_done_},
+                       {"il_demos_done", il_demos_done_},
+                       {"il_epoch", il_epoch_},
+                       {"il_stored", il_stored_},
+                       {"il_losses", il_losses_},
                        {"rl_episode", rl_episode_},
                        {"memory_size", memory_->size()},
                        {"memory_head", memory_->head()},
@@ -533,6 +558,14 @@ class Trainer {
     memory_->mutable_values().slice(0, 0, size).copy_(values);
     memory_->restore(size, meta.at("memory_head").get<int64_t>());
     il_done_ = meta.at("il_done").get<bool>();
+    // Checkpoints from before IL was resumable have no IL keys: IL is then done or redone.
+    il_demos_done_ = meta.value("il_demos_done", il_done_);
+    il_epoch_ = meta.value("il_epoch", il_done_ ? s_.il_epochs : 0);
+    il_stored_ = meta.value("il_stored", 0);
+    il_losses_ = meta.value("il_losses", std::vector<double>{});
+    if (il_epoch_ < 0 || il_epoch_ > s_.il_epochs || (!il_demos_done_ && il_epoch_ != 0)) {
+      throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (IL epoch " + std::to_string(il_epoch_) + ")");
+    }
     rl_episode_ = meta.at("rl_episode").get<int>();
     wall_before_ = meta.at("wall_seconds").get<double>();
     first_il_loss_ = meta.at("first_il_loss").get<double>();
@@ -541,9 +574,14 @@ class Trainer {
     recent_ = meta.at("recent").get<std::vector<int>>();
     std::istringstream rng(meta.at("rng").get<std::string>());
     rng >> gen_;
-    std::fprintf(stderr, "[train] resumed from %s: IL %s, RL episode %d, %.0f s so far\n", checkpoint_.c_str(),
-                 il_done_ ? "done" : "to redo", rl_episode_, wall_before_);
-    if (!il_done_) {  // IL is redone from scratch; drop any partial state
+    if (!il_done_ && il_demos_done_) {
+      std::fprintf(stderr, "[train] resumed from %s: IL resumes at epoch %d of %d (%d done; demonstrations from the checkpoint), %.0f s so far\n",
+                   checkpoint_.c_str(), il_epoch_ + 1, s_.il_epochs, il_epoch_, wall_before_);
+    } else {
+      std::fprintf(stderr, "[train] resumed from %s: IL %s, RL episode %d, %.0f s so far\n", checkpoint_.c_str(),
+                   il_done_ ? "done" : "to redo", rl_episode_, wall_before_);
+    }
+    if (!il_demos_done_) {  // an old checkpoint without the IL state: IL is redone from scratch
       memory_->restore(0, 0);
     }
   }
@@ -560,6 +598,10 @@ class Trainer {
   int train_humans_ = 5;
   std::string checkpoint_;
   bool il_done_ = false;
+  bool il_demos_done_ = false;  // the demonstrations are in the memory
+  int il_epoch_ = 0;            // IL epochs done
+  int il_stored_ = 0;           // demonstrations stored (non-timeout episodes)
+  std::vector<double> il_losses_;  // mean loss of each IL epoch done
   int rl_episode_ = 0;
   double wall_before_ = 0.0;
   double il_epoch_seconds_ = 0.0;

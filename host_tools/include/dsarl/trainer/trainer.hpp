@@ -52,7 +52,9 @@ struct TrainOptions {
   bool resume = false;
   int threads = 1;  // more is slower at these matrix sizes on this 2-core machine
   bool progress = true;
-  // Stop (with a checkpoint) after this many seconds of this invocation, 0: no limit.
+  // Stop (with a checkpoint) after this many seconds of this invocation, 0: no
+  // limit. Checked once the demonstrations are collected, after every IL epoch
+  // and before every RL episode, so a resumed IL run does at least one epoch.
   double max_seconds = 0.0;
   // Stop (with a checkpoint) once this many RL episodes are done in all, 0: no
   // limit. Lets a run be split at a chosen point (tests, session budgets).
