@@ -373,13 +373,15 @@ class Trainer {
     il_demos_done_ = true;
   }
 
-  // Resumable at epoch granularity: a checkpoint taken at an epoch boundary
-  // holds the demonstrations (the memory), the parameters, the momentum and
-  // the shuffling generator, so the next epoch runs as it would have.
+  // Resumable at epoch granularity: a checkpoint after the demonstrations and
+  // after every epoch holds the demonstrations (the memory), the parameters,
+  // the momentum and the shuffling generator, so the next epoch runs as it
+  // would have.
   bool imitation() {
     if (!il_demos_done_) {
       collect_demonstrations();
-      if (out_of_time()) return false;
+      if (out_of_time()) return false;  // stopped() checkpoints
+      save_checkpoint();                // a killed run keeps the demonstrations
     }
     tools::ProgressLine epochs("train " + std::string(model::to_string(o_.policy)) + " IL epochs", static_cast<unsigned>(s_.il_epochs), o_.progress);
     epochs.set_already_done(static_cast<unsigned>(il_epoch_));
@@ -395,7 +397,10 @@ class Trainer {
       char extra[64];
       std::snprintf(extra, sizeof extra, "loss %.5f", loss);
       epochs.update(static_cast<unsigned>(il_epoch_), extra);
-      if (il_epoch_ < s_.il_epochs && out_of_time()) return false;  // checkpointed at this epoch boundary
+      if (il_epoch_ < s_.il_epochs) {
+        if (out_of_time()) return false;  // stopped() checkpoints at this epoch boundary
+        save_checkpoint();                // a killed run loses at most the epoch under way
+      }
     }
     epochs.finish();
     std::fprintf(stderr, "[train] IL: %d demonstrations stored (%lld samples), loss %.5f -> %.5f\n", il_stored_,
