@@ -7,8 +7,8 @@
 #   libraries ldd lists (so ASan builds work too), and runs the suite there.
 #   The guest has no network (-nic none); vcan0 lives inside it.
 # Files the suite writes to /out are printed on the console between markers
-# and land in WORK/out; host-side checks (dsarl decode of the captured log)
-# run on them here. Prints one summary line and exits with the suite's code.
+# and land in WORK/out; host-side checks (dsarl decode and python3-can on
+# the captured log) run on them here. Prints one summary line and exits with the suite's code.
 #
 # usage: run_vm_tests.sh BIN_DIR SOURCE_DIR
 #   BIN_DIR holds host_tools/{dsarl,dsarl-firmware,dsarl-plant} and
@@ -71,6 +71,16 @@ host_checks() {  # on the files the suite exported
     echo "--- PASS host: dsarl decode parses the candump -L capture ($(wc -l <"$log") frames, none bad)"
   else
     echo "--- FAIL host: dsarl decode of the candump -L capture (see $decoded)"; return 1
+  fi
+  # python3-can (Debian's, so /usr/bin/python3) reads the same capture: every
+  # frame as its text says, and as many node-5 commands as dsarl decode found.
+  local commands py
+  commands=$(awk '$1 == "VelocityCommand" && NF == 3 {print $2}' "$decoded")
+  if py=$(/usr/bin/python3 "$src_dir/tests/vcan/python_can_reads_capture.py" "$log" 5 2>&1) &&
+    [[ $py == *", $commands velocity commands of node 5" ]]; then
+    echo "--- PASS host: $py, as dsarl decode"
+  else
+    echo "--- FAIL host: python3-can on the candump -L capture: $py (dsarl decode: $commands commands)"; return 1
   fi
 }
 
