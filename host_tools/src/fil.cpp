@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <stdexcept>
 
 namespace dsarl::tools {
@@ -38,6 +39,13 @@ Spread spread_of(std::vector<double> v) {
 }
 
 fw::MicrosecondClock host_clock() { return {&steady_now_us, nullptr}; }
+
+std::string reject_reasons_text(const can::RejectCounters& r) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "crc %u, sequence %u, incomplete %u, stale %u, range %u, malformed %u", r.crc, r.sequence, r.incomplete,
+                r.stale, r.range, r.malformed);
+  return buf;
+}
 
 bool same_episode(const sim::EpisodeRecord& a, const sim::EpisodeRecord& b) {
   return a.index == b.index && a.outcome == b.outcome && a.steps == b.steps && a.time == b.time &&

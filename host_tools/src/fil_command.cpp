@@ -263,10 +263,10 @@ int run_fil_command(const FilCommand& c) {
               static_cast<unsigned long long>(r.stats.frames_on_bus), static_cast<unsigned long long>(r.stats.snapshots_sent),
               static_cast<unsigned long long>(r.stats.commands_received), static_cast<unsigned long long>(r.stats.bad_commands),
               static_cast<unsigned long long>(r.stats.steps_without_command));
-  std::printf("firmware: %u snapshots answered, %u rejected (crc %u, sequence %u, incomplete %u, stale %u, range %u, malformed %u), "
-              "%u safe/idle commands, %u missed periods, %u deadline misses, %u error frames\n",
-              f.snapshots_accepted, f.rejected, r.rejects.crc, r.rejects.sequence, r.rejects.incomplete, r.rejects.stale,
-              r.rejects.range, r.rejects.malformed, f.safe_stop_commands, f.missed_periods, f.deadline_misses, f.error_frames);
+  std::printf("firmware: %u snapshots answered, %u rejected (%s), %u safe/idle commands, %u missed periods, %u deadline misses, "
+              "%u error frames\n",
+              f.snapshots_accepted, f.rejected, reject_reasons_text(r.rejects).c_str(), f.safe_stop_commands, f.missed_periods,
+              f.deadline_misses, f.error_frames);
   std::printf("decision time (host wall clock, measured by the firmware core): median %.0f us, p99 %.0f us, max %.0f us over %zu decisions\n",
               r.decision_us_median, r.decision_us_p99, r.decision_us_max, r.stats.decision_us.size());
   if (log) {

@@ -57,13 +57,11 @@ int main(int argc, char** argv) {
     const sim::FirmwareLoopReport r = sim::run_firmware_loop(*bus, core, lo, stop);
     const fw::FirmwareCounters& c = core.counters();
     const sim::BusStats s = bus->stats();
-    const can::RejectCounters& rj = core.rejects();
-    std::printf("firmware node %d: state %d faults 0x%02x; %u snapshots answered, %u rejected (crc %u, sequence %u, incomplete %u, "
-                "stale %u, range %u, malformed %u), %u commands sent (%u safe/idle), "
+    std::printf("firmware node %d: state %d faults 0x%02x; %u snapshots answered, %u rejected (%s), %u commands sent (%u safe/idle), "
                 "%u error frames, %u resets, %u missed periods, %u deadline misses; bus: %llu received, %llu sent, %llu send "
                 "failures, %llu receive errors, %llu kernel drops; %llu periods\n",
-                node, static_cast<int>(core.state()), core.faults(), c.snapshots_accepted, c.rejected, rj.crc, rj.sequence,
-                rj.incomplete, rj.stale, rj.range, rj.malformed, c.commands_sent,
+                node, static_cast<int>(core.state()), core.faults(), c.snapshots_accepted, c.rejected,
+                tools::reject_reasons_text(core.rejects()).c_str(), c.commands_sent,
                 c.safe_stop_commands, c.error_frames, c.resets, c.missed_periods, c.deadline_misses,
                 static_cast<unsigned long long>(s.received), static_cast<unsigned long long>(s.sent),
                 static_cast<unsigned long long>(r.send_failures), static_cast<unsigned long long>(r.receive_errors),

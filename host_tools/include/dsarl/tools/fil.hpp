@@ -40,6 +40,10 @@ FilReport run_fil(const sim::WorldConfig& config, const FilRunOptions& options, 
 // Two episode records equal in everything the table reads.
 bool same_episode(const sim::EpisodeRecord& a, const sim::EpisodeRecord& b);
 
+// "crc N, sequence N, incomplete N, stale N, range N, malformed N": the
+// firmware's snapshot refusals by reason, as dsarl fil and dsarl-firmware print them.
+std::string reject_reasons_text(const can::RejectCounters& r);
+
 // Median, p99 (nearest rank) and max of a sample; zeros when empty.
 struct Spread {
   double median = 0.0, p99 = 0.0, max = 0.0;
