@@ -116,13 +116,15 @@ int main(int argc, char** argv) {
       };
       return io;
     };
-    // What makes two in-process runs the same, wherever the weights file lies.
-    const nlohmann::json kernel_identity = {
-        {"weights_fingerprint", codegen::fingerprint_of(model::read_weights_file(kernel_options.policy))},
-        {"kernel", kernel_options.kernel},
-        {"engine", kernel_options.engine},
-        {"calibration_episodes", kernel_options.calibration_episodes},
-        {"max_humans", kernel_options.max_humans}};
+    // What makes two in-process runs the same, wherever the weights file
+    // lies (read only when a reference file is written or checked).
+    const nlohmann::json kernel_identity =
+        reference_file ? nlohmann::json{{"weights_fingerprint", codegen::fingerprint_of(model::read_weights_file(kernel_options.policy))},
+                                        {"kernel", kernel_options.kernel},
+                                        {"engine", kernel_options.engine},
+                                        {"calibration_episodes", kernel_options.calibration_episodes},
+                                        {"max_humans", kernel_options.max_humans}}
+                       : nlohmann::json();
     if (!reference_out.empty()) {
       const tools::EvalReport r = tools::run_eval(config, in_process_options());
       nlohmann::json j = tools::to_json(r);
