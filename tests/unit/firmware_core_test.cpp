@@ -245,6 +245,21 @@ TEST(FirmwareCore, DroppedSnapshotsLeadToSafeStopThenItResumes) {
   EXPECT_EQ(h.commands[3].vx, 500);
 }
 
+TEST(FirmwareCore, OnlyADrivingFirmwareMissesPeriods) {
+  Harness h;
+  for (int k = 0; k < 5; ++k) h.period();  // booting, then waiting for a goal
+  EXPECT_EQ(h.core.state(), can::FirmwareState::kWaitForGoal);
+  EXPECT_EQ(h.core.counters().missed_periods, 0u);
+  EXPECT_TRUE(h.commands.empty());
+  h.run_period(frames_of(snapshot(1, 0)), 0);  // driving now
+  h.period();
+  h.period();
+  EXPECT_EQ(h.core.counters().missed_periods, 2u);
+  EXPECT_EQ(h.core.state(), can::FirmwareState::kSafeStop);
+  h.period();  // a safe stop without data still misses
+  EXPECT_EQ(h.core.counters().missed_periods, 3u);
+}
+
 TEST(FirmwareCore, StaleSnapshotNeverGetsANonZeroCommand) {
   Harness h;
   h.run_period(frames_of(snapshot(1, 0)), 0);

@@ -11,8 +11,8 @@
 // - Each accepted snapshot is answered at once by one VelocityCommand that
 //   echoes its sequence. If the decision took longer than the budget, the
 //   answer is a zero safe-stop command instead of a late one (counted).
-// - At each period boundary (on_period): a period without an answered
-//   snapshot is missed; after safe_stop_after_missed_periods the firmware is
+// - At each period boundary (on_period): a period in run or safe-stop
+//   without an answered snapshot is missed; after safe_stop_after_missed_periods the firmware is
 //   in safe-stop and sends a zero command every period until a fresh valid
 //   snapshot arrives. It sends its status and reject counters every period.
 // - An error frame (bus-off, error-passive, bus or protocol errors) or a
@@ -54,7 +54,7 @@ struct FirmwareCounters {
   std::uint32_t snapshots_accepted = 0;
   std::uint32_t commands_sent = 0;
   std::uint32_t safe_stop_commands = 0;
-  std::uint32_t missed_periods = 0;     // total
+  std::uint32_t missed_periods = 0;     // in run or safe-stop, without an answered snapshot
   std::uint32_t deadline_misses = 0;
   std::uint32_t rejected = 0;           // all reasons
   std::uint32_t truncated_tracks = 0;   // humans dropped by the nearest-N rule
@@ -112,7 +112,10 @@ class FirmwareCore {
   // due, then status and reject counters.
   void on_period(Outbox& out) {
     if (state_ == can::FirmwareState::kBoot) state_ = can::FirmwareState::kWaitForGoal;
-    if (!answered_) {
+    // Only a firmware that is driving (run) or holding a safe stop can miss
+    // a period: one booting or waiting for a goal expects nothing yet.
+    const bool operating = state_ == can::FirmwareState::kRun || state_ == can::FirmwareState::kSafeStop;
+    if (!answered_ && operating) {
       ++missed_in_a_row_;
       ++counters_.missed_periods;
       if (state_ == can::FirmwareState::kRun && missed_in_a_row_ >= config_.safe_stop_after_missed_periods) {
