@@ -27,6 +27,17 @@ int max_width(const QuantizedPolicy& qp) {
 
 int map_size(const QuantizedPolicy& qp) { return qp.policy.net.input_dim - kJointDim; }
 
+// The e and p rows' width (HoistedWorkspace's kEmbedWidth): the wider of
+// mlp1's and mlp2's outputs, rounded up to even so that the rows stay
+// word-aligned for the DSP kernels' LDM.
+int embed_width(const QuantizedPolicy& qp) {
+  int w = 1;
+  for (const char* name : {"mlp1", "mlp2"}) {
+    if (const auto* m = qp.find(name)) w = std::max(w, m->layers.back().view.out);
+  }
+  return std::min((w + 1) / 2 * 2, max_width(qp));
+}
+
 std::int64_t mlp_macs(const QuantizedPolicy::MlpTables* t, int first = 0) {
   std::int64_t s = 0;
   if (t == nullptr) return 0;
@@ -93,6 +104,7 @@ Footprint footprint(const QuantizedPolicy& qp) {
   f.max_humans = qp.policy.max_humans;
   f.width = max_width(qp);
   f.map_size = std::max(1, map_size(qp));
+  f.embed_width = embed_width(qp);
   f.block = kBlock;
   for (const auto& m : qp.mlps) {
     for (const auto& L : m.layers) {
@@ -107,14 +119,14 @@ Footprint footprint(const QuantizedPolicy& qp) {
   // HoistedWorkspace on a 32-bit target, field by field (qnet_hoisted.hpp),
   // in its hoisted form and in the compact one (one action per pass, maps
   // in the feature rows).
-  const std::int64_t H = f.max_humans, W = f.width, M = f.map_size;
+  const std::int64_t H = f.max_humans, W = f.width, M = f.map_size, E = f.embed_width;
   const std::int64_t ctx = 4 + 36 + H * 20 + H * 20 + H * M * 2 + 4;
   auto workspace = [&](std::int64_t B, bool hoist_maps) {
     const std::int64_t R = H * B;
     const std::int64_t map_acc = hoist_maps ? H * W * 8 : 8;
     const std::int64_t feature_stride = hoist_maps ? kJointDim + 1 : (kJointDim + M + 1) / 2 * 2;
-    return ctx + map_acc + B * W * 8 + R * 4 + R * feature_stride * 2 + 4 * R * W * 2 + W * 2 + 2 * R * 2 +
-           B * (W + kSelfDim) * 2 + B * W * 2 + H * 4 + 2 * W * 8 + 2 * q::kMaxDecisionActions * 4;
+    return ctx + map_acc + B * W * 8 + R * 4 + R * feature_stride * 2 + 2 * R * W * 2 + 2 * R * E * 2 + E * 2 +
+           2 * R * 2 + B * (W + kSelfDim) * 2 + B * W * 2 + H * 4 + 2 * E * 8 + 2 * q::kMaxDecisionActions * 4;
   };
   f.workspace_bytes = workspace(kBlock, true);
   f.compact_workspace_bytes = workspace(1, false);
@@ -251,10 +263,11 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << "// DSARL_COMPACT_WORKSPACE (boards with little RAM) " << f.compact_workspace_bytes
     << " bytes: one action per pass and the\n// local maps' columns recomputed per action, the same integers.\n"
     << "#if defined(DSARL_COMPACT_WORKSPACE)\n"
-    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", 1, false> g_workspace;\n"
+    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", 1, false, "
+    << f.embed_width << "> g_workspace;\n"
     << "#else\n"
     << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", " << f.block
-    << "> g_workspace;\n#endif\n\n}  // namespace\n\n"
+    << ", true, " << f.embed_width << "> g_workspace;\n#endif\n\n}  // namespace\n\n"
     << "const dsarl::q::Policy& policy() { return kPolicy; }\n\n"
     << "void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {\n"
     << "  dsarl::q::decide_hoisted(kPolicy, observation, decision, g_workspace);\n}\n\n"

@@ -17,6 +17,7 @@ struct Footprint {
   std::int64_t workspace_bytes = 0; // the static arena on a 32-bit target (4-byte pointers)
   std::int64_t compact_workspace_bytes = 0;  // the same built with DSARL_COMPACT_WORKSPACE
   int max_humans = 0, width = 0, map_size = 0, block = 0;
+  int embed_width = 0;  // the e and p rows: the wider of mlp1's and mlp2's outputs, even
 };
 
 struct MacCount {

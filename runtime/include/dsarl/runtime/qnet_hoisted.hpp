@@ -23,9 +23,12 @@
 namespace dsarl::q {
 
 // kWidth: the widest layer, kMapSize: the local map size (>= 1),
-// kBlock: candidate actions per pass, kHoistMaps: see above.
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4, bool kHoistMaps = true>
+// kBlock: candidate actions per pass, kHoistMaps: see above, kEmbedWidth:
+// the wider of mlp1's and mlp2's outputs (e and p rows, their mean and the
+// crowd sums; at most kWidth, which fits any network).
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4, bool kHoistMaps = true, int kEmbedWidth = kWidth>
 struct HoistedWorkspace {
+  static_assert(kEmbedWidth >= 1 && kEmbedWidth <= kWidth, "e and p rows are at most the widest layer");
   static constexpr int kRows = kMaxHumans * kBlock;
   // Feature rows: the 13 action features (14: even, for the pairwise
   // kernel), or the whole network input when the maps are not hoisted.
@@ -38,13 +41,13 @@ struct HoistedWorkspace {
   const std::int64_t* init[kRows];
   std::int16_t x[kRows][kFeatureStride];
   std::int16_t buf_a[kRows][kWidth], buf_b[kRows][kWidth];
-  std::int16_t e[kRows][kWidth], p[kRows][kWidth];
-  std::int16_t mean[kWidth];
+  std::int16_t e[kRows][kEmbedWidth], p[kRows][kEmbedWidth];
+  std::int16_t mean[kEmbedWidth];
   std::int16_t alpha[kRows], beta[kRows];
   std::int16_t head_in[kBlock][kWidth + kSelfDim];
   std::int16_t head_out[kBlock][kWidth];
   std::int32_t weights[kMaxHumans];
-  std::int64_t crowd_acc[kWidth], crowd_acc2[kWidth];
+  std::int64_t crowd_acc[kEmbedWidth], crowd_acc2[kEmbedWidth];
   Q16 rewards[kMaxDecisionActions];
   std::int32_t v[kMaxDecisionActions];  // V per action, Q8.24
 };
@@ -93,10 +96,10 @@ inline void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, i
   }
 }
 
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock, bool kHoistMaps>
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock, bool kHoistMaps, int kEmbedWidth>
 void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
-                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps>& ws) {
-  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps>;
+                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>& ws) {
+  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>;
   if (!begin_decision(p, obs, out, ws.ctx)) return;
   const Network& net = p.net;
   const int n = ws.ctx.n;
@@ -141,33 +144,33 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     std::int16_t* h = net.mlp1.count == 1 ? &ws.e[0][0] : &ws.buf_a[0][0];
     layer_rows(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, kWidth);
     mlp_rows(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
-             &ws.e[0][0], kWidth);
-    mlp_rows(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
-             &ws.p[0][0], kWidth);
+             &ws.e[0][0], kEmbedWidth);
+    mlp_rows(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kEmbedWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0],
+             kWidth, &ws.p[0][0], kEmbedWidth);
 
     // Attention: [e_i, mean e] . W = W_e e_i + (bias + W_mean mean e), the
     // second part once per action.
     const DenseLayer& att0 = net.attention.layers[0];
     for (int b = 0; b < block; ++b) {
       if (net.with_global_state) {
-        mean_rows_ref(&ws.e[b * n][0], n, ed, kWidth, ws.mean);
-        layer_accumulate_rows(att0, ws.mean, kWidth, 1, ed, ed, ws.mean_acc[b], kWidth);
+        mean_rows_ref(&ws.e[b * n][0], n, ed, kEmbedWidth, ws.mean);
+        layer_accumulate_rows(att0, ws.mean, kEmbedWidth, 1, ed, ed, ws.mean_acc[b], kWidth);
       } else {
         for (int o = 0; o < att0.out; ++o) ws.mean_acc[b][o] = att0.bias[o];
       }
       for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
     }
-    layer_rows(att0, &ws.e[0][0], kWidth, rows, 0, ed, ws.init, &ws.buf_a[0][0], kWidth);
+    layer_rows(att0, &ws.e[0][0], kEmbedWidth, rows, 0, ed, ws.init, &ws.buf_a[0][0], kWidth);
     mlp_rows(net.attention, 1, net.attention.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
              &ws.buf_b[0][0], kWidth, ws.alpha, 1);
     if (net.kind == NetKind::kDsarl) {
       const DenseLayer& bt0 = net.attention2.layers[0];
       for (int b = 0; b < block; ++b) {
-        mean_rows_ref(&ws.p[b * n][0], n, pd, kWidth, ws.mean);
-        layer_accumulate_rows(bt0, ws.mean, kWidth, 1, pd, pd, ws.mean_acc[b], kWidth);
+        mean_rows_ref(&ws.p[b * n][0], n, pd, kEmbedWidth, ws.mean);
+        layer_accumulate_rows(bt0, ws.mean, kEmbedWidth, 1, pd, pd, ws.mean_acc[b], kWidth);
         for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
       }
-      layer_rows(bt0, &ws.p[0][0], kWidth, rows, 0, pd, ws.init, &ws.buf_a[0][0], kWidth);
+      layer_rows(bt0, &ws.p[0][0], kEmbedWidth, rows, 0, pd, ws.init, &ws.buf_a[0][0], kWidth);
       mlp_rows(net.attention2, 1, net.attention2.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
                &ws.buf_b[0][0], kWidth, ws.beta, 1);
     }
@@ -175,10 +178,10 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     // Per action: softmax, weighted sums, the value head's input.
     for (int b = 0; b < block; ++b) {
       softmax_q15_ref(&ws.alpha[b * n], n, net.alpha_to_q16, ws.weights);
-      weighted_sum_ref(ws.weights, &ws.p[b * n][0], n, pd, kWidth, ws.crowd_acc);
+      weighted_sum_ref(ws.weights, &ws.p[b * n][0], n, pd, kEmbedWidth, ws.crowd_acc);
       if (net.kind == NetKind::kDsarl) {
         softmax_q15_ref(&ws.beta[b * n], n, net.beta_to_q16, ws.weights);
-        weighted_sum_ref(ws.weights, &ws.e[b * n][0], n, ed, kWidth, ws.crowd_acc2);
+        weighted_sum_ref(ws.weights, &ws.e[b * n][0], n, ed, kEmbedWidth, ws.crowd_acc2);
       }
       std::int16_t* head = ws.head_in[b];
       for (int k = 0; k < kSelfDim; ++k) head[k] = ws.x[b * n][k];
