@@ -6,8 +6,9 @@
 DIR: a cross build (cmake --preset m4 / m7, or a host build's target/m4|m7);
 --inputs: the host build's target_inputs/ (kernel reports with the MAC
 counts). Runs measure_*.elf with `-icount shift=0` (SysTick: 40 instructions
-a tick on mps2-an386/an500) and footprint_*.elf (stack painting), reads
-section sizes with arm-none-eabi-size, and prints Markdown tables.
+a tick on mps2-an386/an500) and footprint_*.elf (the firmware core on one
+snapshot's frames; stack painting), reads section sizes with
+arm-none-eabi-size, and prints Markdown tables.
 Figures are QEMU instruction counts, not cycles or time.
 """
 import argparse
@@ -100,7 +101,7 @@ def main():
             print(f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |")
 
     build = a.m4
-    print("\n### Footprint (M4 image: compact-workspace kernel + startup + one 16-human decision; arm-none-eabi-size, stack painted on QEMU)\n")
+    print("\n### Footprint (M4 image: firmware core + compact-workspace kernel + startup, one 16-human snapshot through on_frame, then on_period; arm-none-eabi-size, stack painted on QEMU)\n")
     print("| kernel | flash (code + tables) | of which weights | static RAM (.data + .bss) | worst stack seen | RAM + stack |")
     print("|---|---|---|---|---|---|")
     tdir = os.path.join(build, "tests", "target")

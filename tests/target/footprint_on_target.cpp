@@ -1,42 +1,79 @@
-// Footprint image: the kernel, startup and one decision (the benchmark's
-// 16-human observation) and nothing else, so that its size is the kernel's
-// flash and static RAM. Prints the decision's stack high-water mark.
+// Footprint image: the firmware as it would ship, the firmware core
+// (dsarl::fw::FirmwareCore: snapshot assembly, staleness, decision, command
+// out) with the generated kernel, startup and one snapshot (the benchmark's
+// 16-human scene as the CAN frames the plant sends) and nothing else, so
+// that its size is the firmware's flash and static RAM. The frames go
+// through on_frame() one at a time, read from flash into one Frame (a board
+// receives them one by one too), then on_period() runs once. Prints the
+// decision and the stack high-water mark of those calls.
 #include <cstdint>
 
 #include DSARL_KERNEL_HEADER
-#include "decision_text.hpp"
-#include "observation_bundle.hpp"
+#include "firmware_run.hpp"
 #include "entry.hpp"
 #include "semihosting.hpp"
 #include "stack_paint.hpp"
+#include "systick.hpp"
 
 namespace dsarl_target {
-extern const ObservationBundle kBenchObservations;
+extern const ObservationBundle kBenchSnapshot;
 }
 
 namespace {
-dsarl::q::Observation g_observation;
-dsarl::q::Decision g_decision;
-dsarl_target::TextBuffer<96> g_line;  // small: the image is measured
+
+void decide(void*, const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {
+  DSARL_KERNEL::decide(observation, decision);
+}
+
+// SysTick in microseconds at the boards' 25 MHz (decide_on_target.cpp).
+std::uint64_t systick_us(void*) { return dsarl_target::SysTick::now() * 8 / 5; }
+
+dsarl_target::TestFirmware g_core(dsarl_target::test_firmware_config(), {decide, nullptr}, {systick_us, nullptr});
+dsarl::can::Frame g_frame;
+dsarl::fw::Outbox g_out;
+dsarl_target::TextBuffer<128> g_line;  // small: the image is measured
+
 }  // namespace
 
 int target_main() {
   using namespace dsarl_target;
-  const int first = unpack_observation(kBenchObservations.words, g_observation);
-  if (first == 0 || unpack_observation(kBenchObservations.words + first, g_observation) == 0) return 1;
+  const ObservationBundle& bundle = kBenchSnapshot;
+  if (bundle.word_count < 2) return 1;
+  const auto rx_us = static_cast<std::uint64_t>(static_cast<std::uint32_t>(bundle.words[0])) * 1000U;
+  const int frames = bundle.words[1];
+  SysTick::start();
   paint_stack();
   const std::uintptr_t call_sp = stack_pointer();
-  DSARL_KERNEL::decide(g_observation, g_decision);
+  int offset = 2;
+  for (int i = 0; i < frames; ++i) {
+    const int used = unpack_frame(bundle.words + offset, bundle.word_count - offset, g_frame);
+    if (used == 0) return 1;
+    offset += used;
+    g_core.on_frame(g_frame, rx_us, g_out);
+  }
+  const int commands = g_out.count;
+  g_out.count = 0;
+  g_core.on_period(g_out);
   const std::uint32_t stack = stack_used_below(call_sp);
+  const dsarl::q::Decision& d = g_core.last_decision();
   g_line.text("footprint ");
   g_line.text(DSARL_KERNEL_NAME);
+  g_line.text(" frames");
+  g_line.field(frames);
   g_line.text(" humans_used");
-  g_line.field(g_decision.humans_used);
+  g_line.field(d.humans_used);
   g_line.text(" status");
-  g_line.field(static_cast<int>(g_decision.status));
+  g_line.field(static_cast<int>(d.status));
+  g_line.text(" commands");
+  g_line.field(commands);
+  g_line.text(" period_frames");
+  g_line.field(g_out.count);
+  g_line.text(" rejected");
+  g_line.field(g_core.counters().rejected);
   g_line.text(" stack_bytes");
   g_line.field(stack);
   g_line.text("\n");
   write(g_line.c_str());
-  return g_decision.status == dsarl::q::DecisionStatus::kOk ? 0 : 1;
+  const bool ok = d.status == dsarl::q::DecisionStatus::kOk && commands == 1 && g_core.counters().rejected == 0;
+  return ok ? 0 : 1;
 }

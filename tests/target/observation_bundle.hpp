@@ -59,6 +59,23 @@ struct SnapshotFrames {
   dsarl::can::Frame frames[kCapacity];
 };
 
+// Reads one frame at `words` (at most `available` words) into `f`; returns
+// the words it took, or 0 if malformed.
+inline int unpack_frame(const std::int32_t* words, int available, dsarl::can::Frame& f) {
+  if (available < 2) return 0;
+  f = dsarl::can::Frame{};
+  f.id = static_cast<std::uint32_t>(words[0]);
+  const std::int32_t shape = words[1];
+  f.fd = (shape >> 8) != 0;
+  f.len = static_cast<std::uint8_t>(shape & 0xFF);
+  const int used = 2 + (f.len + 3) / 4;
+  if (f.len > dsarl::can::kFdMaxLen || used > available) return 0;
+  for (int b = 0; b < f.len; ++b) {
+    f.data[b] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(words[2 + b / 4]) >> (8 * (b % 4)));
+  }
+  return used;
+}
+
 // Reads the snapshot at `words` (at most `available` words) into `out`;
 // returns the words it took, or 0 if malformed.
 inline int unpack_snapshot(const std::int32_t* words, int available, SnapshotFrames& out) {
@@ -67,19 +84,9 @@ inline int unpack_snapshot(const std::int32_t* words, int available, SnapshotFra
   out.count = words[1];
   int used = 2;
   for (int i = 0; i < out.count; ++i) {
-    if (used + 2 > available) return 0;
-    dsarl::can::Frame& f = out.frames[i];
-    f = dsarl::can::Frame{};
-    f.id = static_cast<std::uint32_t>(words[used]);
-    const std::int32_t shape = words[used + 1];
-    used += 2;
-    f.fd = (shape >> 8) != 0;
-    f.len = static_cast<std::uint8_t>(shape & 0xFF);
-    if (f.len > dsarl::can::kFdMaxLen || used + (f.len + 3) / 4 > available) return 0;
-    for (int b = 0; b < f.len; ++b) {
-      f.data[b] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(words[used + b / 4]) >> (8 * (b % 4)));
-    }
-    used += (f.len + 3) / 4;
+    const int n = unpack_frame(words + used, available - used, out.frames[i]);
+    if (n == 0) return 0;
+    used += n;
   }
   return used;
 }
