@@ -131,7 +131,7 @@ foreach(program firmware plant)
   target_include_directories(dsarl_vcan_${program} PRIVATE ${CMAKE_SOURCE_DIR}/host_tools/src)
   target_link_libraries(dsarl_vcan_${program} PRIVATE dsarl_tools dsarl_codegen dsarl_test_kernel_dsarl_q16 CLI11::CLI11)
   target_compile_definitions(dsarl_vcan_${program} PRIVATE DSARL_GENERATED_KERNEL_HEADER="dsarl_invisible_q16.hpp"
-    DSARL_GENERATED_KERNEL_NAMESPACE=dsarl_generated::dsarl_invisible_q16)
+    DSARL_GENERATED_KERNEL_NAMESPACE=dsarl_generated::dsarl_invisible_q16 DSARL_GENERATED_KERNEL_NAME="dsarl_invisible_q16")
   dsarl_warnings(dsarl_vcan_${program})
 endforeach()
 

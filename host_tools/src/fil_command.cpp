@@ -211,14 +211,7 @@ int run_fil_command(const FilCommand& c) {
   const model::Model m = model::parse_model(bytes, c.policy);
   const sim::WorldConfig& config = m.env;
   o.fil.period_s = config.time_step;
-  if (c.has_built_in) {
-    const std::string fingerprint = codegen::fingerprint_of(bytes);
-    if (fingerprint != c.built_in.fingerprint) {
-      throw std::invalid_argument("--policy " + c.policy + " (fingerprint " + fingerprint + ") is not the weights file this program's kernel " +
-                                  c.built_in.name + " was generated from (fingerprint " + c.built_in.fingerprint +
-                                  "); pass that file, or regenerate the kernel from this one and rebuild");
-    }
-  }
+  if (c.has_built_in) require_generated_from(c.built_in, c.policy, bytes);
   // The in-memory tables: the kernel itself, or with a built-in kernel the
   // in-process reference, which only a lockstep comparison needs.
   const bool need_in_memory = !c.has_built_in || (o.compare && !c.realtime);

@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
     const sim::Phase ph = tools::parse_phase(phase);
     tools::validate_case_range(ph, first, count);
     const sim::WorldConfig config = tools::default_world(kernel_options.policy);
+    tools::resolve_kernel_options(kernel_options);  // a built-in kernel must be this file's
     const bool reference_file = !reference_out.empty() || !expect.empty();
     if (reference_file && (realtime || !faults.empty())) {
       throw std::invalid_argument("--reference-out/--expect: the in-process comparison is of fault-free lockstep runs (drop --realtime and --fault)");

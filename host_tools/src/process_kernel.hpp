@@ -23,6 +23,11 @@ struct ProcessKernelOptions {
   std::string engine = "q16";   // q16 | q8w16
   std::uint32_t calibration_episodes = 20;
   int max_humans = 10;
+  // Set by add_process_kernel_options: whether each was given on the command
+  // line (a generated kernel fixes them; a given one must match it).
+  const CLI::Option* engine_option = nullptr;
+  const CLI::Option* calibration_option = nullptr;
+  const CLI::Option* max_humans_option = nullptr;
 };
 
 // --policy, --kernel, --engine, --calibration-episodes, --max-humans.
@@ -33,6 +38,14 @@ struct ProcessKernel {
   fw::DecisionKernel kernel() const;
 };
 
-ProcessKernel load_process_kernel(const ProcessKernelOptions& o);
+// "generated": the --policy file must be the one the built-in kernel was
+// generated from (its fingerprint), and --engine, --calibration-episodes and
+// --max-humans, when given, must be the kernel's; o then holds the kernel's
+// values (the plant records them as the in-process run's identity).
+// Throws std::invalid_argument naming the mismatch. "in-memory": no change.
+void resolve_kernel_options(ProcessKernelOptions& o);
+
+// resolve_kernel_options, then the kernel (in-memory: quantized now).
+ProcessKernel load_process_kernel(ProcessKernelOptions& o);
 
 }  // namespace dsarl::tools

@@ -418,6 +418,29 @@ TEST(CliPlant, ReferenceRunEqualsTheFirmwareInTheLoopAndExpectChecksTheFile) {
   EXPECT_NE(r.output.find("excludes"), std::string::npos) << r.output;
 }
 
+TEST(CliPlant, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
+  CliRun r = run_program(DSARL_PLANT_PROGRAM, "--policy " + weights_file("sarl_invisible.json") + " --kernel generated --cases 1");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"), std::string::npos)
+      << r.output;
+  const std::string policy = "--policy " + weights_file("dsarl_invisible.json") + " --kernel generated --cases 1 ";
+  r = run_program(DSARL_PLANT_PROGRAM, policy + "--engine q8w16");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--engine q8w16, but the built-in kernel has q16"), std::string::npos) << r.output;
+  r = run_program(DSARL_PLANT_PROGRAM, policy + "--max-humans 5");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--max-humans 5, but the built-in kernel has 10"), std::string::npos) << r.output;
+  // The kernel's own values are accepted, and recorded as the run's identity.
+  const auto reference = temp_dir() / "plant_reference_identity.json";
+  r = run_program(DSARL_PLANT_PROGRAM, policy + "--engine q16 --calibration-episodes 5 --reference-out " + reference.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(reference);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("plant_kernel").at("engine"), "q16");
+  EXPECT_EQ(j.at("plant_kernel").at("max_humans"), 10);
+  EXPECT_EQ(j.at("plant_kernel").at("calibration_episodes"), 5);
+}
+
 TEST(CliFil, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
   CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("sarl_invisible.json") + " --cases 1 --quiet");
   EXPECT_EQ(r.code, 2) << r.output;
