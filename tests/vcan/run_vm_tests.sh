@@ -52,7 +52,8 @@ reference() {  # NODE FIRST COUNT
 }
 reference 2 0 $half & r2=$!
 reference 3 $half $((cases - half)) & r3=$!
-if ! wait $r2 || ! wait $r3; then
+wait $r2 && reference 9 0 3 >/dev/null; r9=$?  # the flood test's (vcan_suite.sh 7b)
+if ! wait $r3 || [[ $r9 -ne 0 ]]; then
   echo "vcan: the host-side in-process runs failed:" >&2; cat "$work/ref/"*.txt >&2; exit 1
 fi
 echo "vcan: in-process runs of $cases cases computed on the host ($(($(date +%s) - started)) s)"

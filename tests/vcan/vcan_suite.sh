@@ -29,8 +29,8 @@ start_fw() {  # NODE [options]: firmware in the background, its pid in FW_PID_NO
   n=$1; shift
   # Lockstep tests compare outcomes, not timing: a loaded emulated machine may
   # pause a process longer than the default budget or snapshot age
-  # (FW_MAX_AGE_MS: a test of the age check sets its own).
-  "$FW" $BUS --node "$n" $KERNEL --decision-budget-us 10000000 --max-age-ms "${FW_MAX_AGE_MS:-10000}" "$@" >"$T/fw$n.txt" 2>&1 &
+  # (FW_MAX_AGE_MS, FW_BUDGET_US: a test of those checks sets its own).
+  "$FW" $BUS --node "$n" $KERNEL --decision-budget-us "${FW_BUDGET_US:-10000000}" --max-age-ms "${FW_MAX_AGE_MS:-10000}" "$@" >"$T/fw$n.txt" 2>&1 &
   eval "FW_PID_$n=$!"
 }
 wait_fw() {  # NODE: its first status frame (the kernel is loaded, the socket bound)
@@ -202,19 +202,77 @@ policy=$(echo "$sent" | awk '{print $1 - $2}')
 [ $rc -eq 0 ] && identical 6 3 && [ "$answered" = "$steps" ] && [ "$policy" = "$steps" ] && [ "${rejected:-0}" -gt 0 ] && [ "${periods:-0}" -ge 8 ]
 check $? "cangen flood: only the plant's snapshots answered (garbage refused), the period kept, the next 3 cases identical"
 
-# 8. Real-time mode: the plant on wall-clock periods (1 s, far above a
-#    decision here) until SIGTERM; it reports what it sent and received.
-start_fw 8 --period-ms 1000
+# 7b, 8: a cangen flood during the run. Random 29-bit IDs and payloads in
+# bursts of 20 frames every 2 ms (10,000 frames/s asked; busybox's clock and
+# the emulator stretch the gaps). The nodes' kernel filters take exact 11-bit
+# IDs, so the flood loads the bus, the guest kernel and the CPUs the programs
+# share, not their queues (garbage on their own IDs is test 7).
+# flood_stop sets FLOOD_RATE: frames/s on the bus while it ran (tx counter).
+# cangen runs at a higher priority than our programs (nice -5), so a guest
+# short of CPU slows them, not the flood.
+# The periods are scaled to the emulator, where a decision takes 0.25-0.5 s
+# (about 100 times the host's 3.7 ms) and a loaded host stretches a lockstep
+# step past 1 s: 5 s in lockstep; in real time 2 s with the default's 80 %
+# of the period as the decision budget.
+FLOOD_LOCKSTEP_PERIOD_MS=5000; FLOOD_PERIOD_MS=2000; FLOOD_BUDGET_US=1600000
+flood_start() {
+  flood_tx0=$(cat "/sys/class/net/$IFACE/statistics/tx_packets"); flood_t0=$(date +%s)
+  cangen "$IFACE" -e -g 2 -c 20 -I r -L r -D r >/dev/null 2>&1 &
+  FLOOD_PID=$!
+  renice -n -5 -p "$FLOOD_PID" >/dev/null  # busybox has renice, not nice
+}
+flood_stop() {
+  kill "$FLOOD_PID"; wait "$FLOOD_PID" 2>/dev/null
+  dt=$(($(date +%s) - flood_t0)); [ $dt -ge 1 ] || dt=1
+  FLOOD_RATE=$((($(cat "/sys/class/net/$IFACE/statistics/tx_packets") - flood_tx0) / dt))
+  echo "flood: $FLOOD_RATE frames/s on $IFACE for $dt s"
+}
+fw_count() {  # NODE COUNTER: a number from the firmware's summary line
+  sed -n "s/^firmware node $1.* \([0-9][0-9]*\) $2.*/\1/p" "$T/fw$1.txt" | head -1
+}
+
+# 7b. Lockstep under the flood: no period missed (the firmware counts a
+#     period in run or safe-stop without an answered snapshot), every
+#     snapshot answered, no kernel drop, the same 3 cases identical to the
+#     in-process run (computed on the host with REF_DIR, so the guest's CPUs
+#     go to the programs and the flood).
+start_fw 9 --period-ms $FLOOD_LOCKSTEP_PERIOD_MS
+wait_fw 9
+expect9=""; [ -n "${REF_DIR:-}" ] && expect9="--expect $REF_DIR/lockstep_node9.json"
+flood_start
+plant 9 3 $expect9; rc=$?
+stop_fw 9
+flood_stop
+cat "$T/fw9.txt"; tail -2 "$T/plant9.txt"
+steps=$(sed -n 's/.* \([0-9]*\) snapshots sent, .*/\1/p' "$T/plant9.txt")
+answered=$(fw_count 9 'snapshots answered'); missed=$(fw_count 9 'missed periods')
+periods=$(sed -n 's/.*; \([0-9]*\) periods$/\1/p' "$T/fw9.txt")
+echo "lockstep under the flood: $FLOOD_RATE frames/s, $answered of $steps snapshots answered, $missed of $periods periods missed, $(fw_count 9 'kernel drops') kernel drops"
+[ $rc -eq 0 ] && identical 9 3 && [ "${steps:-0}" -gt 0 ] && [ "$answered" = "$steps" ] && [ "$missed" = 0 ] &&
+  [ "$(fw_count 9 'kernel drops')" = 0 ] && [ "$FLOOD_RATE" -ge 5000 ]
+check $? "lockstep under a cangen flood of $FLOOD_RATE frames/s (>= 5,000): 0 missed periods, every snapshot answered, 3 cases identical"
+
+# 8. Real-time mode under the flood: the plant on wall-clock periods until
+#    SIGTERM, the firmware with its decision budget. Every snapshot is
+#    answered within the budget (0 deadline misses), and SIGTERM stops both
+#    cleanly.
+FW_BUDGET_US=$FLOOD_BUDGET_US; start_fw 8 --period-ms $FLOOD_PERIOD_MS; unset FW_BUDGET_US
 wait_fw 8
-"$PLANT" $BUS --node 8 $KERNEL --realtime --period-ms 1000 --periods 100000 >"$T/plant8.txt" 2>&1 &
+flood_start
+"$PLANT" $BUS --node 8 $KERNEL --realtime --period-ms $FLOOD_PERIOD_MS --periods 100000 >"$T/plant8.txt" 2>&1 &
 p8=$!
-sleep 8
+sleep 30  # a loaded host delays the plant's start by up to ~10 s
 kill -TERM $p8; wait $p8; rc=$?
 stop_fw 8; rf=$?
-cat "$T/plant8.txt"
+flood_stop
+cat "$T/plant8.txt" "$T/fw8.txt"
+sent=$(sed -n 's/.* \([0-9]*\) snapshots sent.*/\1/p' "$T/plant8.txt")
 answered=$(sed -n 's/.* \([0-9]*\) answering their snapshot.*/\1/p' "$T/plant8.txt")
-[ $rc -eq 130 ] && [ $rf -eq 0 ] && [ "${answered:-0}" -gt 0 ]
-check $? "real-time plant and firmware: snapshots answered; SIGTERM stops both cleanly (plant 130, firmware 0)"
+echo "real time under the flood: $FLOOD_RATE frames/s, $answered of $sent snapshots answered, $(fw_count 8 'deadline misses') deadline misses (budget $FLOOD_BUDGET_US us), $(fw_count 8 'missed periods') missed periods"
+# The last snapshot may be cut off by the SIGTERM.
+[ $rc -eq 130 ] && [ $rf -eq 0 ] && [ "${answered:-0}" -ge 5 ] && [ "$answered" -ge $((sent - 1)) ] &&
+  [ "$(fw_count 8 'deadline misses')" = 0 ] && [ "$FLOOD_RATE" -ge 5000 ]
+check $? "real time under a cangen flood of $FLOOD_RATE frames/s (>= 5,000): snapshots answered, 0 deadline misses; SIGTERM stops both cleanly (plant 130, firmware 0)"
 
 rm -rf "$T"
 echo "vcan suite: $passed passed, $failed failed"
