@@ -27,6 +27,21 @@ int max_width(const QuantizedPolicy& qp) {
 
 int map_size(const QuantizedPolicy& qp) { return qp.policy.net.input_dim - kJointDim; }
 
+// The weight types of all layers, as decide_hoisted's WeightTypes: one
+// type only lets the generated kernel leave the other type's code out.
+const char* weight_types(const QuantizedPolicy& qp) {
+  bool w16 = false, w8 = false;
+  for (const auto& m : qp.mlps) {
+    for (const auto& L : m.layers) {
+      w16 = w16 || !L.w16.empty();
+      w8 = w8 || !L.w8.empty();
+    }
+  }
+  if (w16 && !w8) return "kInt16Only";
+  if (w8 && !w16) return "kInt8Only";
+  return "kAny";
+}
+
 // The e and p rows' width (HoistedWorkspace's kEmbedWidth): the wider of
 // mlp1's and mlp2's outputs, rounded up to even so that the rows stay
 // word-aligned for the DSP kernels' LDM.
@@ -270,7 +285,8 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << ", true, " << f.embed_width << "> g_workspace;\n#endif\n\n}  // namespace\n\n"
     << "const dsarl::q::Policy& policy() { return kPolicy; }\n\n"
     << "void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {\n"
-    << "  dsarl::q::decide_hoisted(kPolicy, observation, decision, g_workspace);\n}\n\n"
+    << "  dsarl::q::decide_hoisted<dsarl::q::WeightTypes::" << weight_types(qp)
+    << ">(kPolicy, observation, decision, g_workspace);\n}\n\n"
     << "}  // namespace dsarl_generated::" << opt.name << "\n";
   return o.str();
 }

@@ -52,36 +52,67 @@ struct HoistedWorkspace {
   std::int32_t v[kMaxDecisionActions];  // V per action, Q8.24
 };
 
+// The weight types an instantiation handles: either, chosen per layer at
+// run time, or only one, when the generated code knows that all its layers
+// have it; then the other type's kernels are not compiled in (a q8w16 image
+// links no int16-weight kernels).
+enum class WeightTypes : std::uint8_t { kAny, kInt16Only, kInt8Only };
+
 // rows x layer with per-row starting accumulators, dispatching on the weight type.
-inline void layer_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0, int cols,
-                       const std::int64_t* const* init, std::int16_t* y, int y_stride) {
-  if (L.w16 != nullptr) {
-    dense_rows_opt<std::int16_t>(x, x_stride, rows, L.w16 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
-                                 y_stride);
-  } else if (L.int32_accumulate) {
-    dense_rows_opt<std::int8_t, true>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0,
-                                      y, y_stride);
-  } else {
-    dense_rows_opt<std::int8_t>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
-                                y_stride);
+template <WeightTypes kTypes = WeightTypes::kAny>
+void layer_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0, int cols,
+                const std::int64_t* const* init, std::int16_t* y, int y_stride) {
+  if constexpr (kTypes != WeightTypes::kInt8Only) {
+    if (kTypes == WeightTypes::kInt16Only || L.w16 != nullptr) {
+      dense_rows_opt<std::int16_t>(x, x_stride, rows, L.w16 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
+                                   y_stride);
+      return;
+    }
+  }
+  if constexpr (kTypes != WeightTypes::kInt16Only) {
+    if (L.int32_accumulate) {
+      dense_rows_opt<std::int8_t, true>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out,
+                                        L.relu != 0, y, y_stride);
+    } else {
+      dense_rows_opt<std::int8_t>(x, x_stride, rows, L.w8 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
+                                  y_stride);
+    }
   }
 }
 
-inline void layer_accumulate_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0,
-                                  int cols, std::int64_t* acc, int acc_stride) {
-  if (L.w16 != nullptr) {
-    dense_rows_accumulate_opt(x, x_stride, rows, L.w16 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
-  } else {
+template <WeightTypes kTypes = WeightTypes::kAny>
+void layer_accumulate_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int rows, int col0, int cols,
+                           std::int64_t* acc, int acc_stride) {
+  if constexpr (kTypes != WeightTypes::kInt8Only) {
+    if (kTypes == WeightTypes::kInt16Only || L.w16 != nullptr) {
+      dense_rows_accumulate_opt(x, x_stride, rows, L.w16 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
+      return;
+    }
+  }
+  if constexpr (kTypes != WeightTypes::kInt16Only) {
     dense_rows_accumulate_opt(x, x_stride, rows, L.w8 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
+  }
+}
+
+// The dot product of one row with a one-output layer's weights.
+template <WeightTypes kTypes = WeightTypes::kAny>
+std::int64_t layer_dot(const DenseLayer& L, const std::int16_t* x) {
+  if constexpr (kTypes == WeightTypes::kInt16Only) {
+    return dot_pairs(x, L.w16, L.in);
+  } else if constexpr (kTypes == WeightTypes::kInt8Only) {
+    return dot_pairs(x, L.w8, L.in);
+  } else {
+    return L.w16 != nullptr ? dot_pairs(x, L.w16, L.in) : dot_pairs(x, L.w8, L.in);
   }
 }
 
 // Layers [first, end) of an MLP on `rows` rows. Intermediate results
 // ping-pong between s0 and s1 (`in` may be s0); the last layer writes to
 // `out`, which must be none of in, s0, s1.
-inline void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, int in_stride, int rows,
-                     const std::int64_t** init, std::int16_t* s0, std::int16_t* s1, int scratch_stride,
-                     std::int16_t* out, int out_stride) {
+template <WeightTypes kTypes = WeightTypes::kAny>
+void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, int in_stride, int rows,
+              const std::int64_t** init, std::int16_t* s0, std::int16_t* s1, int scratch_stride, std::int16_t* out,
+              int out_stride) {
   const std::int16_t* src = in;
   int src_stride = in_stride;
   for (int l = first; l < end; ++l) {
@@ -90,13 +121,15 @@ inline void mlp_rows(const Mlp& m, int first, int end, const std::int16_t* in, i
     const bool last = l == end - 1;
     std::int16_t* dst = last ? out : (src == s0 ? s1 : s0);
     const int dst_stride = last ? out_stride : scratch_stride;
-    layer_rows(L, src, src_stride, rows, 0, L.in, init, dst, dst_stride);
+    layer_rows<kTypes>(L, src, src_stride, rows, 0, L.in, init, dst, dst_stride);
     src = dst;
     src_stride = dst_stride;
   }
 }
 
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock, bool kHoistMaps, int kEmbedWidth>
+// kTypes: WeightTypes::kAny unless every layer of p has the one type named.
+template <WeightTypes kTypes = WeightTypes::kAny, int kMaxHumans, int kWidth, int kMapSize, int kBlock, bool kHoistMaps,
+          int kEmbedWidth>
 void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
                     HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>& ws) {
   using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>;
@@ -114,7 +147,7 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
       for (int o = 0; o < first.out; ++o) ws.map_acc[i][o] = first.bias[o];
     }
     if (map_size > 0) {
-      layer_accumulate_rows(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size, &ws.map_acc[0][0], kWidth);
+      layer_accumulate_rows<kTypes>(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size, &ws.map_acc[0][0], kWidth);
     }
   } else {
     // Once per decision: each human's map into its feature rows, after the
@@ -142,10 +175,10 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
       }
     }
     std::int16_t* h = net.mlp1.count == 1 ? &ws.e[0][0] : &ws.buf_a[0][0];
-    layer_rows(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, kWidth);
-    mlp_rows(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
+    layer_rows<kTypes>(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, kWidth);
+    mlp_rows<kTypes>(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
              &ws.e[0][0], kEmbedWidth);
-    mlp_rows(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kEmbedWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0],
+    mlp_rows<kTypes>(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kEmbedWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0],
              kWidth, &ws.p[0][0], kEmbedWidth);
 
     // Attention: [e_i, mean e] . W = W_e e_i + (bias + W_mean mean e), the
@@ -154,24 +187,24 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     for (int b = 0; b < block; ++b) {
       if (net.with_global_state) {
         mean_rows_ref(&ws.e[b * n][0], n, ed, kEmbedWidth, ws.mean);
-        layer_accumulate_rows(att0, ws.mean, kEmbedWidth, 1, ed, ed, ws.mean_acc[b], kWidth);
+        layer_accumulate_rows<kTypes>(att0, ws.mean, kEmbedWidth, 1, ed, ed, ws.mean_acc[b], kWidth);
       } else {
         for (int o = 0; o < att0.out; ++o) ws.mean_acc[b][o] = att0.bias[o];
       }
       for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
     }
-    layer_rows(att0, &ws.e[0][0], kEmbedWidth, rows, 0, ed, ws.init, &ws.buf_a[0][0], kWidth);
-    mlp_rows(net.attention, 1, net.attention.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
+    layer_rows<kTypes>(att0, &ws.e[0][0], kEmbedWidth, rows, 0, ed, ws.init, &ws.buf_a[0][0], kWidth);
+    mlp_rows<kTypes>(net.attention, 1, net.attention.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
              &ws.buf_b[0][0], kWidth, ws.alpha, 1);
     if (net.kind == NetKind::kDsarl) {
       const DenseLayer& bt0 = net.attention2.layers[0];
       for (int b = 0; b < block; ++b) {
         mean_rows_ref(&ws.p[b * n][0], n, pd, kEmbedWidth, ws.mean);
-        layer_accumulate_rows(bt0, ws.mean, kEmbedWidth, 1, pd, pd, ws.mean_acc[b], kWidth);
+        layer_accumulate_rows<kTypes>(bt0, ws.mean, kEmbedWidth, 1, pd, pd, ws.mean_acc[b], kWidth);
         for (int i = 0; i < n; ++i) ws.init[b * n + i] = ws.mean_acc[b];
       }
-      layer_rows(bt0, &ws.p[0][0], kEmbedWidth, rows, 0, pd, ws.init, &ws.buf_a[0][0], kWidth);
-      mlp_rows(net.attention2, 1, net.attention2.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
+      layer_rows<kTypes>(bt0, &ws.p[0][0], kEmbedWidth, rows, 0, pd, ws.init, &ws.buf_a[0][0], kWidth);
+      mlp_rows<kTypes>(net.attention2, 1, net.attention2.count, &ws.buf_a[0][0], kWidth, rows, ws.init, &ws.buf_a[0][0],
                &ws.buf_b[0][0], kWidth, ws.beta, 1);
     }
 
@@ -193,12 +226,11 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     }
     // mlp3 over the block's rows; its last layer writes V in Q8.24.
     const DenseLayer& head_last = net.mlp3.layers[net.mlp3.count - 1];
-    mlp_rows(net.mlp3, 0, net.mlp3.count - 1, &ws.head_in[0][0], kWidth + kSelfDim, block, ws.init, &ws.buf_a[0][0],
+    mlp_rows<kTypes>(net.mlp3, 0, net.mlp3.count - 1, &ws.head_in[0][0], kWidth + kSelfDim, block, ws.init, &ws.buf_a[0][0],
              &ws.buf_b[0][0], kWidth, &ws.head_out[0][0], kWidth);
     for (int b = 0; b < block; ++b) {
       const std::int16_t* xr = ws.head_out[b];
-      const std::int64_t acc = head_last.bias[0] + ((head_last.w16 != nullptr) ? dot_pairs(xr, head_last.w16, head_last.in)
-                                                                               : dot_pairs(xr, head_last.w8, head_last.in));
+      const std::int64_t acc = head_last.bias[0] + layer_dot<kTypes>(head_last, xr);
       ws.v[a0 + b] = requantize32(acc, head_last.requant[0]);
     }
   }
