@@ -16,6 +16,7 @@
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
+#include "dsarl/runtime/qnet_hoisted.hpp"
 #include "dsarl/runtime/qnet_reference.hpp"
 #include "dsarl/sim/episode.hpp"
 #include "dsarl_invisible_q16.hpp"
@@ -315,4 +316,36 @@ TEST(InMemoryEngine, PlainSarlWithStopActionIsBitExactAcrossEngines) {
   no_global.with_global_state = false;
   m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 12);
   expect_engines_agree(m, 40);
+}
+
+// The generated kernels size the e and p rows to mlp1's and mlp2's outputs
+// (HoistedWorkspace's kEmbedWidth), narrower than the widest layer. A
+// one-layer mlp1 writes e directly: at that narrower width too (a static
+// workspace, so ASan sees an overrun).
+TEST(HoistedKernel, NarrowEmbedRowsWithAOneLayerMlp1EqualTheReference) {
+  model::Architecture a = model::default_architecture(model::PolicyKind::kDsarl);
+  a.mlp1 = {100};
+  const model::Model m = model::random_model(a, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 21);
+  codegen::CalibrationOptions co;
+  co.episodes = 2;
+  auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10);
+  auto reference = codegen::make_engine(tables, codegen::EngineKind::kReference);
+  static q::HoistedWorkspace<10, 150, 48, 4, true, 100> narrow;
+  sim::CrowdWorld world(m.env);
+  model::ValuePolicy policy(m, std::make_shared<model::FloatValueFunction>(m));
+  int seen = 0;
+  for (std::uint32_t c = 0; seen < 40; ++c) {
+    world.reset(sim::Phase::kTest, c);
+    for (int t = 0; t < 20 && seen < 40; ++t, ++seen) {
+      q::Observation o{};
+      ASSERT_TRUE(codegen::to_observation(world.robot(), world.observation(), o, nullptr));
+      q::Decision r{}, h{};
+      reference->decide(o, r);
+      q::decide_hoisted(reference->policy(), o, h, narrow);
+      ASSERT_EQ(r.status, q::DecisionStatus::kOk);
+      std::string why;
+      ASSERT_TRUE(same_decision(r, h, why)) << "observation " << seen << ": " << why;
+      if (world.step(policy.act(world)).done) break;
+    }
+  }
 }

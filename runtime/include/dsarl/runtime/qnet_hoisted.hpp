@@ -174,8 +174,10 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
         ws.init[r] = first.bias;
       }
     }
+    // A one-layer mlp1 writes e directly, at e's width.
     std::int16_t* h = net.mlp1.count == 1 ? &ws.e[0][0] : &ws.buf_a[0][0];
-    layer_rows<kTypes>(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, kWidth);
+    const int h_stride = net.mlp1.count == 1 ? kEmbedWidth : kWidth;
+    layer_rows<kTypes>(first, &ws.x[0][0], Ws::kFeatureStride, rows, 0, kHoistMaps ? kJointDim : first.in, ws.init, h, h_stride);
     mlp_rows<kTypes>(net.mlp1, 1, net.mlp1.count, h, kWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0], kWidth,
              &ws.e[0][0], kEmbedWidth);
     mlp_rows<kTypes>(net.mlp2, 0, net.mlp2.count, &ws.e[0][0], kEmbedWidth, rows, ws.init, &ws.buf_a[0][0], &ws.buf_b[0][0],
