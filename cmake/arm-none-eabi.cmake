@@ -12,20 +12,18 @@ set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 set(DSARL_TARGET_CPU cortex-m4 CACHE STRING "Cortex-M core: cortex-m4 or cortex-m7")
 set_property(CACHE DSARL_TARGET_CPU PROPERTY STRINGS cortex-m4 cortex-m7)
 list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES DSARL_TARGET_CPU)
+include(${CMAKE_CURRENT_LIST_DIR}/CortexM.cmake)
 if(DSARL_TARGET_CPU STREQUAL "cortex-m4")
-  set(dsarl_cpu_flags "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
+  set(dsarl_cpu_flags "${DSARL_CORTEX_M4_CPU_FLAGS}")
 elseif(DSARL_TARGET_CPU STREQUAL "cortex-m7")
-  set(dsarl_cpu_flags "-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard")
+  set(dsarl_cpu_flags "${DSARL_CORTEX_M7_CPU_FLAGS}")
 else()
   message(FATAL_ERROR "DSARL_TARGET_CPU must be cortex-m4 or cortex-m7, not '${DSARL_TARGET_CPU}'")
 endif()
 
-# As on the board: no exceptions, RTTI or thread-safe statics; sections per
-# function and object so the linker drops what is unused.
-set(CMAKE_C_FLAGS_INIT "${dsarl_cpu_flags} -ffunction-sections -fdata-sections")
-set(CMAKE_CXX_FLAGS_INIT "${dsarl_cpu_flags} -ffunction-sections -fdata-sections -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit")
-# Our own startup (no crt0), newlib-nano for memcpy/memset, no syscalls.
-set(CMAKE_EXE_LINKER_FLAGS_INIT "${dsarl_cpu_flags} -nostartfiles --specs=nano.specs -Wl,--gc-sections")
+set(CMAKE_C_FLAGS_INIT "${dsarl_cpu_flags} ${DSARL_CORTEX_M_C_FLAGS}")
+set(CMAKE_CXX_FLAGS_INIT "${dsarl_cpu_flags} ${DSARL_CORTEX_M_CXX_FLAGS}")
+set(CMAKE_EXE_LINKER_FLAGS_INIT "${dsarl_cpu_flags} ${DSARL_CORTEX_M_LINK_FLAGS}")
 
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)

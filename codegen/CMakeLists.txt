@@ -7,8 +7,14 @@ add_library(dsarl_codegen
   src/emit.cpp
   src/fixed_engine.cpp
   src/compare.cpp
-  src/recorded_observations.cpp)
+  src/recorded_observations.cpp
+  src/stack_bound.cpp
+  src/target_stack.cpp)
 target_include_directories(dsarl_codegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# The Cortex-M4 flags the stack bound compiles the kernel with.
+include(${PROJECT_SOURCE_DIR}/cmake/CortexM.cmake)
+configure_file(src/cortex_m_build.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/config/cortex_m_build.hpp @ONLY)
+target_include_directories(dsarl_codegen PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
 target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
 dsarl_warnings(dsarl_codegen)
 
@@ -25,7 +31,7 @@ function(dsarl_generated_kernel target)
   add_custom_command(
     OUTPUT ${dir}/${G_NAME}.cpp ${dir}/${G_NAME}.hpp ${dir}/${G_NAME}_report.md
     COMMAND dsarl codegen ${G_WEIGHTS} --out ${dir} --precision ${G_PRECISION} --name ${G_NAME}
-            --calibration-episodes ${G_EPISODES} --quiet
+            --calibration-episodes ${G_EPISODES} --no-stack-bound --quiet
     DEPENDS dsarl ${G_WEIGHTS}
     COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
     VERBATIM)

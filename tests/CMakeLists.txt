@@ -76,6 +76,12 @@ target_compile_definitions(dsarl_codegen_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAK
 dsarl_warnings(dsarl_codegen_tests)
 gtest_discover_tests(dsarl_codegen_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
 
+# The call-graph stack bound behind the codegen report's worst-case stack.
+add_executable(dsarl_stack_bound_tests codegen/stack_bound_test.cpp)
+target_link_libraries(dsarl_stack_bound_tests PRIVATE dsarl_codegen GTest::gtest_main)
+dsarl_warnings(dsarl_stack_bound_tests)
+gtest_discover_tests(dsarl_stack_bound_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+
 add_executable(dsarl_noheap_tests codegen/no_heap_test.cpp)
 target_link_libraries(dsarl_noheap_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16 GTest::gtest_main)
 target_link_options(dsarl_noheap_tests PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc)

@@ -1,6 +1,9 @@
 #include "dsarl/codegen/emit.hpp"
 
+#include <cxxabi.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -291,6 +294,48 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
   return o.str();
 }
 
+namespace {
+
+// "dsarl::q::decide_hoisted" from a mangled symbol: demangled, without
+// template arguments and parameters; the symbol itself if it is no C++ name.
+std::string short_name(const std::string& symbol) {
+  int status = 0;
+  char* demangled = abi::__cxa_demangle(symbol.c_str(), nullptr, nullptr, &status);
+  if (status != 0 || demangled == nullptr) return symbol;
+  const std::string full = demangled;
+  std::free(demangled);
+  std::string out;
+  int depth = 0;
+  for (char c : full) {
+    if (c == '<' || c == '(') ++depth;
+    if (depth == 0) out += c;
+    if ((c == '>' || c == ')') && depth > 0) --depth;
+  }
+  // A return type ("void dsarl::q::f") goes; so does a clone suffix's gap.
+  if (const std::size_t space = out.rfind(' '); space != std::string::npos) out = out.substr(space + 1);
+  return out;
+}
+
+std::string stack_text(const TargetStack& stack, const Footprint& f) {
+  if (!stack.computed) return "not computed (" + (stack.not_computed_why.empty() ? std::string("no bound asked for") : stack.not_computed_why) + ").";
+  std::ostringstream o;
+  o << "**" << stack.bound.bytes << " bytes**, a call-graph bound: every function's frame from GCC's\n"
+    << "  `-fcallgraph-info=su`";
+  if (!stack.bound.disassembled.empty()) {
+    o << ", the library routines' (";
+    for (std::size_t i = 0; i < stack.bound.disassembled.size(); ++i) o << (i ? ", " : "") << stack.bound.disassembled[i];
+    o << ") from their disassembly";
+  }
+  o << ", the deepest chain of calls summed. Compiled by " << stack.compiler << " with\n  `" << stack.flags << "`.\n"
+    << "  Deepest chain: ";
+  for (std::size_t i = 0; i < stack.bound.path.size(); ++i) o << (i ? " -> " : "") << short_name(stack.bound.path[i]);
+  o << ".\n  RAM for decide() on a board: the compact workspace " << f.compact_workspace_bytes << " + the stack "
+    << stack.bound.bytes << " = " << f.compact_workspace_bytes + stack.bound.bytes << " bytes (the caller's own frames and interrupts come on top).";
+  return o.str();
+}
+
+}  // namespace
+
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
   const Footprint f = footprint(qp);
   const Calibration& c = qp.calibration;
@@ -330,7 +375,8 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << f.width << ", " << f.block << " actions per pass); " << f.compact_workspace_bytes
     << " bytes built with DSARL_COMPACT_WORKSPACE (one action per pass, local maps not hoisted), as the\n"
     << "  Cortex-M images are.\n"
-    << "- Measured on Cortex-M4 (QEMU): image flash and RAM from `arm-none-eabi-size`, worst-case stack by\n"
+    << "- Worst-case stack of decide() on Cortex-M4: " << stack_text(opt.stack, f) << "\n"
+    << "- Measured on Cortex-M4 (QEMU): image flash and RAM from `arm-none-eabi-size`, the stack seen by\n"
     << "  stack painting: `bench/mcu/mcu_report.py` (README, section Cortex-M4 / M7 on QEMU).\n";
   return o.str();
 }
@@ -363,6 +409,17 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
   j["footprint"] = {{"flash_bytes", f.flash_bytes}, {"weight_bytes", f.weight_bytes}, {"workspace_bytes", f.workspace_bytes},
                     {"compact_workspace_bytes", f.compact_workspace_bytes},
                     {"max_humans", f.max_humans}, {"width", f.width}, {"block", f.block}};
+  if (opt.stack.computed) {
+    std::vector<std::string> path;
+    for (const std::string& s : opt.stack.bound.path) path.push_back(short_name(s));
+    j["footprint"]["stack_bytes"] = opt.stack.bound.bytes;
+    j["footprint"]["stack_path"] = path;
+    j["footprint"]["stack_compiler"] = opt.stack.compiler;
+    j["footprint"]["stack_flags"] = opt.stack.flags;
+  } else {
+    j["footprint"]["stack_bytes"] = nullptr;
+    j["footprint"]["stack_not_computed"] = opt.stack.not_computed_why;
+  }
   return j.dump(2) + "\n";
 }
 

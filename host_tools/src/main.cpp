@@ -259,7 +259,7 @@ int main(int argc, char** argv) {
       "codegen", "convert a weights file into generated fixed-point C++ (decide() over every action) plus a report");
   std::string cg_weights, cg_out, cg_precision = "q16", cg_name;
   int cg_max_humans = 10;
-  bool cg_quiet = false;
+  bool cg_quiet = false, cg_no_stack_bound = false;
   dsarl::codegen::CalibrationOptions cg_cal;
   codegenc->add_option("weights", cg_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
   codegenc->add_option("--out", cg_out, "output directory for NAME.hpp, NAME.cpp, NAME_report.md and NAME_report.json")->required();
@@ -276,6 +276,9 @@ int main(int argc, char** argv) {
   codegenc->add_option("--headroom", cg_cal.headroom, "formats cover this multiple of the largest activation seen")
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
+  codegenc->add_flag("--no-stack-bound", cg_no_stack_bound,
+                     "skip the report's worst-case stack of decide() on Cortex-M4 (by default the kernel is compiled "
+                     "with arm-none-eabi-g++, when installed, and its call graph bounded)");
   codegenc->add_flag("--quiet", cg_quiet, "no progress line");
 
   // compare
@@ -534,6 +537,13 @@ int main(int argc, char** argv) {
       const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
           m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
       const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
+      if (cg_no_stack_bound) {
+        eopt.stack.not_computed_why = "--no-stack-bound";
+      } else {
+        eopt.stack = dsarl::codegen::target_stack_bound(eopt.name, dsarl::codegen::generated_header(*qp, eopt),
+                                                        dsarl::codegen::generated_source(*qp, eopt),
+                                                        dsarl::codegen::cortex_m4_toolchain());
+      }
       const dsarl::codegen::EmittedFiles files = dsarl::codegen::emit(*qp, eopt, cg_out);
       const dsarl::codegen::MacCount macs = dsarl::codegen::count_macs(*qp, 5);
       const dsarl::codegen::Footprint fp = dsarl::codegen::footprint(*qp);
@@ -544,6 +554,12 @@ int main(int argc, char** argv) {
                   static_cast<double>(macs.naive) / static_cast<double>(macs.executed));
       std::printf("flash %lld bytes (weights %lld), static RAM %lld bytes\n", static_cast<long long>(fp.flash_bytes),
                   static_cast<long long>(fp.weight_bytes), static_cast<long long>(fp.workspace_bytes));
+      if (eopt.stack.computed) {
+        std::printf("worst-case stack of decide() on Cortex-M4: %lld bytes (call-graph bound, %s)\n",
+                    static_cast<long long>(eopt.stack.bound.bytes), eopt.stack.compiler.c_str());
+      } else {
+        std::printf("worst-case stack of decide() on Cortex-M4: not computed (%s)\n", eopt.stack.not_computed_why.c_str());
+      }
       std::printf("wrote %s\nwrote %s\nwrote %s\nwrote %s\n", files.header.c_str(), files.source.c_str(),
                   files.report_md.c_str(), files.report_json.c_str());
       return 0;

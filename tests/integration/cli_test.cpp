@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -321,6 +322,37 @@ TEST(CliCodegen, WritesKernelAndReport) {
   EXPECT_NE(ss.str().find("void decide(const dsarl::q::Observation& observation, dsarl::q::Decision& decision)"),
             std::string::npos);
   EXPECT_NE(ss.str().find("const std::int8_t kMlp1_0_weight"), std::string::npos);  // q8w16: int8 weights in flash
+
+  // The worst-case stack of decide() on Cortex-M4, when the cross compiler
+  // is installed (.ci/deps.sh installs it): a bound whose deepest chain
+  // starts at the generated decide(), in both reports.
+  std::ifstream report_in(dir / "my_sarl_report.json");
+  const nlohmann::json footprint = nlohmann::json::parse(report_in)["footprint"];
+  if (std::system("command -v arm-none-eabi-g++ > /dev/null 2>&1") == 0) {
+    ASSERT_TRUE(footprint["stack_bytes"].is_number_integer()) << footprint.dump();
+    EXPECT_GT(footprint["stack_bytes"].get<int>(), 0);
+    EXPECT_EQ(footprint["stack_path"][0], "dsarl_generated::my_sarl::decide") << footprint.dump();
+    EXPECT_NE(r.output.find("worst-case stack of decide() on Cortex-M4: " + std::to_string(footprint["stack_bytes"].get<int>()) +
+                            " bytes"),
+              std::string::npos)
+        << r.output;
+    std::ifstream md(dir / "my_sarl_report.md");
+    std::stringstream mds;
+    mds << md.rdbuf();
+    EXPECT_NE(mds.str().find("Worst-case stack of decide() on Cortex-M4: **" + std::to_string(footprint["stack_bytes"].get<int>()) +
+                             " bytes**"),
+              std::string::npos)
+        << mds.str();
+  } else {
+    EXPECT_TRUE(footprint["stack_bytes"].is_null());
+    EXPECT_NE(footprint["stack_not_computed"].get<std::string>().find("arm-none-eabi-g++ not found"), std::string::npos);
+  }
+  const auto skipped = temp_dir() / "gen_no_stack";
+  const CliRun n = run("codegen " + weights_file("sarl_invisible.json") + " --out " + skipped.string() +
+                       " --name my_sarl --calibration-episodes 1 --no-stack-bound --quiet");
+  ASSERT_EQ(n.code, 0) << n.output;
+  EXPECT_NE(n.output.find("worst-case stack of decide() on Cortex-M4: not computed (--no-stack-bound)"), std::string::npos)
+      << n.output;
 }
 
 TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {

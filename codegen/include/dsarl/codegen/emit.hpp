@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "dsarl/codegen/quantize.hpp"
+#include "dsarl/codegen/target_stack.hpp"
 
 namespace dsarl::codegen {
 
@@ -33,6 +34,7 @@ struct EmitOptions {
   std::string name;         // C++ identifier: namespace dsarl_generated::<name>, files <name>.{hpp,cpp}
   std::string source;       // the weights file, for the header comment
   std::string fingerprint;  // of the weights file's content
+  TargetStack stack;        // decide()'s stack bound on Cortex-M4 (target_stack_bound()), for the report
 };
 
 struct EmittedFiles {
