@@ -7,7 +7,8 @@ DIR: a cross build (cmake --preset m4 / m7, or a host build's target/m4|m7);
 --inputs: the host build's target_inputs/ (kernel reports with the MAC
 counts). Runs measure_*.elf with `-icount shift=0` (SysTick: 40 instructions
 a tick on mps2-an386/an500) and footprint_*.elf (the firmware core on one
-snapshot's frames; stack painting), reads section sizes with
+snapshot's frames; stack painting since reset) and the
+kernel reports' call-graph stack bound of decide(), reads section sizes with
 arm-none-eabi-size, and prints Markdown tables.
 Figures are QEMU instruction counts, not cycles or time.
 """
@@ -101,9 +102,9 @@ def main():
             print(f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |")
 
     build = a.m4
-    print("\n### Footprint (M4 image: firmware core + compact-workspace kernel + startup, one 16-human snapshot through on_frame, then on_period; arm-none-eabi-size, stack painted on QEMU)\n")
-    print("| kernel | flash (code + tables) | of which weights | static RAM (.data + .bss) | worst stack seen | RAM + stack |")
-    print("|---|---|---|---|---|---|")
+    print("\n### Footprint (M4 image: firmware core + compact-workspace kernel + startup, one 16-human snapshot through on_frame, then on_period; arm-none-eabi-size; stack painted on QEMU, all of it since reset; decide()'s call-graph bound from the codegen report)\n")
+    print("| kernel | flash (code + tables) | of which weights | static RAM (.data + .bss) | stack seen since reset | decide() stack bound (codegen) | RAM + stack seen |")
+    print("|---|---|---|---|---|---|---|")
     tdir = os.path.join(build, "tests", "target")
     kernels = sorted(f[len("footprint_"):-4] for f in os.listdir(tdir) if f.startswith("footprint_") and f.endswith(".elf"))
     key = lambda k: (k.split("_")[0], k.split("_")[1], int(k.split("_h")[-1]))
@@ -113,11 +114,12 @@ def main():
         flash = s.get(".text", 0) + s.get(".ARM.exidx", 0) + s.get(".data", 0)
         ram = s.get(".data", 0) + s.get(".bss", 0)
         out = qemu(MACHINES["m4"], elf)
-        stack = int(re.search(r"stack_bytes (\d+)", out).group(1))
+        stack = int(re.search(r"stack_since_reset_bytes (\d+)", out).group(1))
         with open(os.path.join(a.inputs, "kernels", kernel, kernel + "_report.json")) as f:
-            weights = json.load(f)["footprint"]["weight_bytes"]
-        print(f"| {kernel} | {flash:,} B | {weights:,} B | {ram:,} B | {stack:,} B | {ram + stack:,} B |")
-
+            footprint = json.load(f)["footprint"]
+        bound = footprint.get("stack_bytes")
+        bound_text = f"{bound:,} B" if isinstance(bound, int) else "not computed"
+        print(f"| {kernel} | {flash:,} B | {footprint['weight_bytes']:,} B | {ram:,} B | {stack:,} B | {bound_text} | {ram + stack:,} B |")
 
 if __name__ == "__main__":
     main()

@@ -11,9 +11,14 @@ function(dsarl_qemu_tests prefix machine image_dir cross_build_dir)
     return()
   endif()
   foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)
+    # The codegen report's stack bound is for the M4 build of the kernel.
+    set(stack_bound "")
+    if(prefix STREQUAL "m4")
+      set(stack_bound -DSTACK_BOUND_REPORT=${DSARL_TARGET_INPUTS}/kernels/${kernel}/${kernel}_report.json)
+    endif()
     add_test(NAME target_${prefix}_${kernel}_same_as_host
       COMMAND ${CMAKE_COMMAND} -DQEMU=${DSARL_QEMU} -DMACHINE=${machine} -DELF=${image_dir}/decide_${kernel}.elf
-              -DEXPECTED=${DSARL_TARGET_INPUTS}/expected_${kernel}.txt -DMIN_DECISIONS=200
+              -DEXPECTED=${DSARL_TARGET_INPUTS}/expected_${kernel}.txt -DMIN_DECISIONS=200 ${stack_bound}
               -P ${DSARL_QEMU_SCRIPTS}/run_qemu_compare.cmake)
     set_tests_properties(target_${prefix}_${kernel}_same_as_host PROPERTIES TIMEOUT 900)
   endforeach()

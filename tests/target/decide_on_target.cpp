@@ -4,8 +4,10 @@
 // printing over semihosting the frames it sent and its decision
 // (firmware_run.hpp). The host test compares the lines with the host build's.
 // The instruction count of each snapshot's frames through the core (SysTick,
-// meaningful under `-icount shift=0`) and the stack high-water mark follow on
-// lines of their own.
+// meaningful under `-icount shift=0`) follows on a line of its own, and at
+// the end the most stack one decide() call took (painted around each call),
+// which the host test holds against the codegen report's call-graph bound.
+// (The whole image's stack is footprint_on_target.cpp's.)
 #include <cstdint>
 
 #include DSARL_KERNEL_HEADER
@@ -21,8 +23,16 @@ extern const ObservationBundle kRecordedSnapshots;
 
 namespace {
 
+// Words painted below the stack pointer for each decide(): 8 KB, well
+// above the kernels' bounds (about 2 KB); a full window reads as 8192 and
+// fails the host test's bound check.
+constexpr int kDecideStackWindowWords = 2048;
+std::uint32_t g_decide_stack_max = 0;
+
 void decide(void*, const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {
-  DSARL_KERNEL::decide(observation, decision);
+  const std::uint32_t used = dsarl_target::stack_of_call<kDecideStackWindowWords>(
+      [&] { DSARL_KERNEL::decide(observation, decision); });
+  if (used > g_decide_stack_max) g_decide_stack_max = used;
 }
 
 // SysTick in microseconds at the boards' 25 MHz (40 instructions a tick
@@ -49,8 +59,6 @@ int target_main() {
   write(g_line.c_str());
 
   SysTick::start();
-  paint_stack();
-  const std::uintptr_t call_sp = stack_pointer();
   int offset = 0;
   for (int i = 0; i < bundle.observation_count; ++i) {
     const int used = unpack_snapshot(bundle.words + offset, bundle.word_count - offset, g_snapshot);
@@ -77,8 +85,8 @@ int target_main() {
   format_firmware(g_core, g_line);
   write(g_line.c_str());
   g_line.clear();
-  g_line.text("stack_bytes");
-  g_line.field(stack_used_below(call_sp));
+  g_line.text("decide_stack_bytes");
+  g_line.field(g_decide_stack_max);
   g_line.text("\nend\n");
   write(g_line.c_str());
   return 0;

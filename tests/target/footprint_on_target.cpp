@@ -5,7 +5,9 @@
 // that its size is the firmware's flash and static RAM. The frames go
 // through on_frame() one at a time, read from flash into one Frame (a board
 // receives them one by one too), then on_period() runs once. Prints the
-// decision and the stack high-water mark of those calls.
+// decision, the stack high-water mark of those calls and the whole stack
+// used since reset (startup and target_main's frames too), which is the
+// figure the footprint table adds to the static RAM.
 #include <cstdint>
 
 #include DSARL_KERNEL_HEADER
@@ -31,7 +33,7 @@ std::uint64_t systick_us(void*) { return dsarl_target::SysTick::now() * 8 / 5; }
 dsarl_target::TestFirmware g_core(dsarl_target::test_firmware_config(), {decide, nullptr}, {systick_us, nullptr});
 dsarl::can::Frame g_frame;
 dsarl::fw::Outbox g_out;
-dsarl_target::TextBuffer<128> g_line;  // small: the image is measured
+dsarl_target::TextBuffer<192> g_line;  // small (the image is measured), but holds the one line
 
 }  // namespace
 
@@ -55,6 +57,7 @@ int target_main() {
   g_out.count = 0;
   g_core.on_period(g_out);
   const std::uint32_t stack = stack_used_below(call_sp);
+  const std::uint32_t stack_total = stack_used_since_reset();
   const dsarl::q::Decision& d = g_core.last_decision();
   g_line.text("footprint ");
   g_line.text(DSARL_KERNEL_NAME);
@@ -72,6 +75,8 @@ int target_main() {
   g_line.field(g_core.counters().rejected);
   g_line.text(" stack_bytes");
   g_line.field(stack);
+  g_line.text(" stack_since_reset_bytes");
+  g_line.field(stack_total);
   g_line.text("\n");
   write(g_line.c_str());
   const bool ok = d.status == dsarl::q::DecisionStatus::kOk && commands == 1 && g_core.counters().rejected == 0;

@@ -2,7 +2,9 @@
 # Runs an on-target test image under QEMU (semihosting) and requires its
 # "command", "decision" and "firmware" lines (firmware_run.hpp) to equal,
 # byte for byte and in order, the host build's for the same snapshots, and at
-# least MIN_DECISIONS decisions.
+# least MIN_DECISIONS decisions. With -DSTACK_BOUND_REPORT=<kernel>_report.json
+# (M4), the most stack one decide() took on the target (painted around each
+# call) must not exceed the codegen report's call-graph bound.
 foreach(v QEMU MACHINE ELF EXPECTED MIN_DECISIONS)
   if(NOT DEFINED ${v})
     message(FATAL_ERROR "run_qemu_compare.cmake: -D${v}=... missing")
@@ -36,5 +38,22 @@ foreach(i RANGE ${last})
     message(FATAL_ERROR "${ELF} on ${MACHINE}: line ${i} differs from the host build\n target: ${g}\n host:   ${e}")
   endif()
 endforeach()
-string(REGEX MATCH "stack_bytes [0-9]+" stack "${out}")
-message(STATUS "${MACHINE}: ${n_got} lines (${n_decisions} decisions and their command frames) bit-identical to the host build (${stack})")
+string(REGEX MATCH "decide_stack_bytes [0-9]+" decide_stack "${out}")
+if(DEFINED STACK_BOUND_REPORT)
+  file(READ ${STACK_BOUND_REPORT} report)
+  string(JSON bound ERROR_VARIABLE no_bound GET "${report}" footprint stack_bytes)
+  if(no_bound OR NOT bound MATCHES "^[0-9]+$")
+    message(FATAL_ERROR "${STACK_BOUND_REPORT} has no worst-case stack (footprint.stack_bytes): was arm-none-eabi-g++ "
+      "installed when `dsarl codegen` made it? (${no_bound}${bound})")
+  endif()
+  if(NOT decide_stack MATCHES "^decide_stack_bytes ([0-9]+)$")
+    message(FATAL_ERROR "${ELF} on ${MACHINE}: no decide_stack_bytes line\n${out}")
+  endif()
+  set(seen ${CMAKE_MATCH_1})
+  if(seen GREATER bound)
+    message(FATAL_ERROR "${ELF} on ${MACHINE}: decide() used ${seen} bytes of stack, more than the codegen report's "
+      "bound of ${bound} bytes (${STACK_BOUND_REPORT}): the bound is wrong")
+  endif()
+  set(decide_stack "${decide_stack}, within the codegen bound of ${bound}")
+endif()
+message(STATUS "${MACHINE}: ${n_got} lines (${n_decisions} decisions and their command frames) bit-identical to the host build (${decide_stack})")
