@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cctype>
 #include <functional>
-#include <regex>
 #include <set>
 
 namespace dsarl::codegen {
@@ -142,26 +142,54 @@ void read_instruction(StackFunction& f, const std::string& self, std::string mne
   }
 }
 
+// The text up to the quote that ends it, after `key` (which ends in a quote)
+// at the start of the line (`at_start`) or anywhere in it.
+bool quoted_after(const std::string& line, const std::string& key, bool at_start, std::string& out) {
+  const std::size_t at = line.find(key);
+  if (at == std::string::npos || (at_start && at != 0)) return false;
+  const std::size_t begin = at + key.size();
+  const std::size_t end = line.find('"', begin);
+  if (end == std::string::npos) return false;
+  out = line.substr(begin, end - begin);
+  return true;
+}
+
+// "00018c4c <__aeabi_ldivmod>:" -> "__aeabi_ldivmod".
+bool function_header(const std::string& line, std::string& name) {
+  const std::size_t lt = line.find(" <");
+  if (lt == std::string::npos || lt == 0 || line.size() < lt + 5 || line.compare(line.size() - 2, 2, ">:") != 0) return false;
+  for (std::size_t i = 0; i < lt; ++i) {
+    if (std::isxdigit(static_cast<unsigned char>(line[i])) == 0) return false;
+  }
+  name = line.substr(lt + 2, line.size() - lt - 4);
+  return true;
+}
+
 }  // namespace
 
 void add_gcc_callgraph(CallGraph& graph, std::string_view ci_text) {
-  static const std::regex kNode(R"re(^node: \{ title: "([^"]*)" label: "(.*)")re");
-  static const std::regex kFrame(R"re((\d+) bytes \(([a-z,]+)\))re");
-  static const std::regex kEdge(R"re(^edge: \{ sourcename: "([^"]*)" targetname: "([^"]*)")re");
   std::vector<std::pair<std::string, std::string>> edges;
   for (std::string_view view : lines_of(ci_text)) {
     const std::string line(view);
-    std::smatch m;
-    if (std::regex_search(line, m, kNode)) {
-      std::smatch fm;
-      const std::string label = m[2].str();
-      if (!std::regex_search(label, fm, kFrame)) continue;  // declared here, defined elsewhere
-      StackFunction& f = graph.functions[symbol_of_title(m[1].str())];
-      f.frame_bytes = std::max<std::int64_t>(f.frame_bytes, std::stoll(fm[1].str()));
-      const std::string qualifier = fm[2].str();
+    std::string title;
+    if (quoted_after(line, "node: { title: \"", true, title)) {
+      // The label ends "...\n<N> bytes (static|dynamic|dynamic,bounded)"; a
+      // node without it is declared here and defined elsewhere.
+      const std::size_t bytes = line.rfind(" bytes (");
+      if (bytes == std::string::npos) continue;
+      std::size_t first_digit = bytes;
+      while (first_digit > 0 && std::isdigit(static_cast<unsigned char>(line[first_digit - 1])) != 0) --first_digit;
+      const std::size_t close = line.find(')', bytes);
+      if (first_digit == bytes || close == std::string::npos) continue;
+      StackFunction& f = graph.functions[symbol_of_title(title)];
+      f.frame_bytes = std::max<std::int64_t>(f.frame_bytes, std::stoll(line.substr(first_digit, bytes - first_digit)));
+      const std::string qualifier = line.substr(bytes + 8, close - bytes - 8);
       if (qualifier.find("dynamic") != std::string::npos && qualifier.find("bounded") == std::string::npos) f.unbounded = true;
-    } else if (std::regex_search(line, m, kEdge)) {
-      edges.emplace_back(symbol_of_title(m[1].str()), symbol_of_title(m[2].str()));
+      continue;
+    }
+    std::string source, target;
+    if (quoted_after(line, "edge: { sourcename: \"", true, source) && quoted_after(line, "targetname: \"", false, target)) {
+      edges.emplace_back(symbol_of_title(source), symbol_of_title(target));
     }
   }
   for (const auto& [from, to] : edges) {
@@ -175,7 +203,6 @@ void add_gcc_callgraph(CallGraph& graph, std::string_view ci_text) {
 }
 
 void add_disassembly(CallGraph& graph, std::string_view objdump_text) {
-  static const std::regex kFunction(R"re(^[0-9a-f]+ <([^>]+)>:$)re");
   std::string current;
   StackFunction reading;
   bool skip = true;
@@ -187,10 +214,10 @@ void add_disassembly(CallGraph& graph, std::string_view objdump_text) {
   };
   for (std::string_view view : lines_of(objdump_text)) {
     const std::string line(view);
-    std::smatch m;
-    if (std::regex_search(line, m, kFunction)) {
+    std::string name;
+    if (function_header(line, name)) {
       finish();
-      current = m[1].str();
+      current = name;
       reading = StackFunction{};
       skip = graph.functions.count(current) != 0;  // the compiler's frame is the better one
       continue;

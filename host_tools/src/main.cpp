@@ -540,6 +540,7 @@ int main(int argc, char** argv) {
       if (cg_no_stack_bound) {
         eopt.stack.not_computed_why = "--no-stack-bound";
       } else {
+        if (!cg_quiet) std::fprintf(stderr, "codegen: bounding decide()'s stack on Cortex-M4 (arm-none-eabi-g++, a few seconds)\n");
         eopt.stack = dsarl::codegen::target_stack_bound(eopt.name, dsarl::codegen::generated_header(*qp, eopt),
                                                         dsarl::codegen::generated_source(*qp, eopt),
                                                         dsarl::codegen::cortex_m4_toolchain());
