@@ -118,8 +118,9 @@ struct Builder {
   QuantizedPolicy& qp;
 
   // Per-channel activation scales: each channel's format covers headroom x
-  // its largest value seen, but no less than 1/8 of the tensor's largest,
-  // so a channel that calibration barely saw active still has range.
+  // its largest value seen, but no less than channel_floor (1/4) of the
+  // tensor's largest, so a channel that calibration barely saw active still
+  // has range.
   std::vector<double> activation_scale(const std::string& name) const {
     const auto it = cal.ranges.max_abs.find(name);
     if (it == cal.ranges.max_abs.end()) throw CodegenError("calibration has no range for '" + name + "'");
@@ -127,7 +128,7 @@ struct Builder {
     for (double v : it->second) tensor_max = std::max(tensor_max, v);
     std::vector<double> s;
     for (double v : it->second) {
-      const double mx = std::max(v, tensor_max / 8.0) * cal.options.headroom;
+      const double mx = std::max(v, tensor_max * cal.options.channel_floor) * cal.options.headroom;
       s.push_back(mx > 0.0 ? mx / 32767.0 : 1.0 / 32767.0);
     }
     return s;

@@ -231,6 +231,9 @@ int main(int argc, char** argv) {
   eval->add_option("--headroom", eval_cal.headroom, "fixed-point engines: activation formats cover this multiple of the largest value seen")
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
+  eval->add_option("--channel-floor", eval_cal.channel_floor, "fixed-point engines: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
 
   // fil
   const auto filc = dsarl::tools::add_fil_command(app);
@@ -276,6 +279,9 @@ int main(int argc, char** argv) {
   codegenc->add_option("--headroom", cg_cal.headroom, "formats cover this multiple of the largest activation seen")
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
+  codegenc->add_option("--channel-floor", cg_cal.channel_floor, "no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   codegenc->add_flag("--no-stack-bound", cg_no_stack_bound,
                      "skip the report's worst-case stack of decide() on Cortex-M4 (by default the kernel is compiled "
                      "with arm-none-eabi-g++, when installed, and its call graph bounded)");
@@ -305,6 +311,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   comparec->add_option("--headroom", cmp.calibration.headroom, "activation formats cover this multiple of the largest value seen")
       ->check(CLI::Range(1.0, 16.0))
+      ->capture_default_str();
+  comparec->add_option("--channel-floor", cmp.calibration.channel_floor, "no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   comparec->add_option("--exploration", cmp.calibration.exploration, "calibration: probability of a random action")
       ->check(CLI::Range(0.0, 1.0))

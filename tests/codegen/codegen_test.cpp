@@ -126,6 +126,26 @@ TEST(InMemoryEngine, FollowsTheFloatPolicy) {
   EXPECT_LE(r[0].max_value_error, 0.01);
 }
 
+// Test case 51 has near-collision states (V about -0.4) that drive value-head
+// channels (mlp3.1, mlp3.2) which calibration barely saw active to 5..12 x
+// their calibrated maximum. With a channel floor of 1/8 of the tensor's
+// largest they saturated and V erred by 0.070 (the README's former worst
+// case over 500 test cases); the 1/4 floor holds them (0.0036).
+TEST(InMemoryEngine, RareStatesDoNotSaturateTheValueHead) {
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  const codegen::CalibrationOptions co;  // what `dsarl codegen` and `dsarl compare` use
+  std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+  codegen::CompareOptions opt;
+  opt.first = 51;
+  opt.count = 1;
+  const auto r = codegen::compare_engines(m, engines, opt);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_GT(r[0].decisions, 40);
+  EXPECT_EQ(r[0].reward_mismatches, 0);
+  EXPECT_LE(r[0].max_network_error, 0.01);
+}
+
 // ---------------------------------------------------------------- edge cases
 
 q::Observation scene(int humans) {

@@ -33,6 +33,13 @@ struct CalibrationOptions {
   // beyond their usual range (see docs/ARCHITECTURE.md, Quantization).
   double headroom = 2.0;
   double input_headroom = 1.25;  // input features (bounded by the scene)
+  // No channel's format covers less than headroom x this fraction of its
+  // tensor's largest value. Channels that calibration barely saw active are
+  // the ones that rare states drive hardest: on the 500 test cases, value-head
+  // channels (mlp3.1, mlp3.2) calibrated at 0.015..0.087 reached 0.18, 5 to
+  // 12 x their calibrated maximum, and saturated at a floor of 1/8 (value
+  // error 0.07). 1/4 covers them with 1.9 x to spare.
+  double channel_floor = 0.25;
   // The calibrating policy explores with this probability of a random action
   // (as in training), so near-collision states, whose activations reach far
   // beyond the usual range, are in the calibration data.
