@@ -49,3 +49,11 @@ function(dsarl_kernel_library target source)
   target_compile_options(${target} PRIVATE -fno-exceptions -fno-rtti)
   dsarl_warnings(${target})
 endfunction()
+
+# Diagnostic: per-tensor error and saturation of the q16 reference engine
+# against a double forward pass of the float network, decision by decision
+# (docs/ARCHITECTURE.md, Quantization). Not part of the product.
+#   dsarl_diag_qerr WEIGHTS CASES [HEADROOM FIRST EXPLORATION EPISODES CHANNEL_FLOOR]
+add_executable(dsarl_diag_qerr tools/diag_qerr.cpp)
+target_link_libraries(dsarl_diag_qerr PRIVATE dsarl_codegen)
+dsarl_warnings(dsarl_diag_qerr)
