@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <map>
 #include <memory>
 #include <string>
@@ -152,21 +154,59 @@ struct Worst {
   double vf = 0, vq = 0;
 };
 
+constexpr const char* kUsage =
+    "usage: dsarl_diag_qerr [WEIGHTS [CASES [HEADROOM [FIRST [EXPLORATION [EPISODES [CHANNEL_FLOOR]]]]]]]\n"
+    "  defaults: weights/dsarl_invisible.json 500 2.0 0 0.0 20 0.25 (test cases FIRST..FIRST+CASES-1)\n";
+
+// argv[i] as a number in [lo, hi], or the default when absent; anything else
+// ends the program with the usage text.
+double number_arg(int argc, char** argv, int i, double fallback, double lo, double hi) {
+  if (argc <= i) return fallback;
+  char* end = nullptr;
+  const double v = std::strtod(argv[i], &end);
+  if (end == argv[i] || *end != '\0' || !(v >= lo && v <= hi)) {
+    std::fprintf(stderr, "dsarl_diag_qerr: argument %d ('%s') must be a number in [%g, %g]\n%s", i, argv[i], lo, hi, kUsage);
+    std::exit(2);
+  }
+  return v;
+}
+
+int run(int argc, char** argv);
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dsarl_diag_qerr: error: %s\n", e.what());
+    return 2;
+  }
+}
+
+namespace {
+
+int run(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  if (argc > 8 || (argc > 1 && std::string(argv[1]) == "--help")) {
+    std::fputs(kUsage, argc > 8 ? stderr : stdout);
+    return argc > 8 ? 2 : 0;
+  }
   const std::string weights = argc > 1 ? argv[1] : "weights/dsarl_invisible.json";
-  const int cases = argc > 2 ? std::atoi(argv[2]) : 500;
-  const double headroom = argc > 3 ? std::atof(argv[3]) : 2.0;
-  const int first = argc > 4 ? std::atoi(argv[4]) : 0;
+  const int cases = static_cast<int>(number_arg(argc, argv, 2, 500, 0, 500));
+  const double headroom = number_arg(argc, argv, 3, 2.0, 1.0, 16.0);
+  const int first = static_cast<int>(number_arg(argc, argv, 4, 0, 0, 499));
+  if (first + cases > 500) {
+    std::fprintf(stderr, "dsarl_diag_qerr: FIRST + CASES must be at most 500 (the test cases)\n%s", kUsage);
+    return 2;
+  }
   const model::Model m = model::load_model(weights);
   g_m = &m;
   codegen::CalibrationOptions co;
   co.headroom = headroom;
-  co.exploration = argc > 5 ? std::atof(argv[5]) : 0.0;
-  if (argc > 6) co.episodes = static_cast<std::uint32_t>(std::atoi(argv[6]));
-  if (argc > 7) co.channel_floor = std::atof(argv[7]);
+  co.exploration = number_arg(argc, argv, 5, 0.0, 0.0, 1.0);
+  co.episodes = static_cast<std::uint32_t>(number_arg(argc, argv, 6, co.episodes, 1, 10000));
+  co.channel_floor = number_arg(argc, argv, 7, co.channel_floor, 0.0, 1.0);
   std::printf("exploration %.3f headroom %.2f\n", co.exploration, co.headroom);
   const codegen::Calibration cal = codegen::calibrate(m, co);
   auto qp = codegen::quantize(m, codegen::Precision::kQ16, cal, 10);
@@ -190,8 +230,8 @@ int main(int argc, char** argv) {
     double tm = 0;
     for (double x : v) tm = std::max(tm, x);
     int floored = 0;
-    for (double x : v) floored += x < tm / 8.0;
-    std::printf("cal %s tensormax %.4f channels below 1/8: %d of %zu\n", t, tm, floored, v.size());
+    for (double x : v) floored += x < tm * co.channel_floor;
+    std::printf("cal %s tensormax %.4f channels below the floor (%.3f): %d of %zu\n", t, tm, co.channel_floor, floored, v.size());
   }
   const q::Policy& P = qp->policy;
   const q::Network& net = P.net;
@@ -359,3 +399,5 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+}  // namespace
