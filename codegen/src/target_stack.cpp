@@ -105,7 +105,8 @@ void run_or_throw(const std::vector<std::string>& argv, const fs::path& log, con
   std::string message = read_file(log);
   if (message.size() > 4000) message = message.substr(0, 4000) + "\n...";
   throw CodegenError("stack bound: " + what + " failed (" + (status < 0 ? std::string("could not run") : "exit status " + std::to_string(status)) +
-                     "): " + join(argv) + "\n" + message);
+                     "; `dsarl codegen --no-stack-bound` skips the bound, apt-get install gcc-arm-none-eabi "
+                     "libnewlib-arm-none-eabi provides what it needs): " + join(argv) + "\n" + message);
 }
 
 // arm-none-eabi-g++ -> arm-none-eabi-objdump, in the same directory.

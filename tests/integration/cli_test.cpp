@@ -355,6 +355,28 @@ TEST(CliCodegen, WritesKernelAndReport) {
       << n.output;
 }
 
+// A cross compiler that fails (here a stand-in that exits 1, as one without
+// newlib would at link time) fails codegen with the step, the way out and the
+// tool's own message, and leaves no partial output.
+TEST(CliCodegen, AFailingCrossCompilerFailsClearlyAndWritesNothing) {
+  const auto bin = temp_dir() / "fake_arm_bin";
+  std::filesystem::create_directories(bin);
+  {
+    std::ofstream f(bin / "arm-none-eabi-g++");
+    f << "#!/bin/sh\necho 'fake compiler: cannot find -lc' >&2\nexit 1\n";
+  }
+  std::filesystem::permissions(bin / "arm-none-eabi-g++", std::filesystem::perms::owner_all);
+  const auto dir = temp_dir() / "gen_fake_compiler";
+  const CliRun r = run_program("PATH=" + bin.string() + ":\"$PATH\" " + std::string(DSARL_CLI),
+                               "codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+                                   " --calibration-episodes 1 --quiet");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("stack bound: asking the compiler's version failed"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--no-stack-bound"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("fake compiler: cannot find -lc"), std::string::npos) << r.output;
+  EXPECT_EQ(files_in(dir), 0u);
+}
+
 TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {
   std::ifstream in(weights_file("dsarl_invisible.json"));
   std::stringstream ss;
