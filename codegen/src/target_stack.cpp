@@ -47,10 +47,14 @@ std::string find_program(const std::string& name) {
   return {};
 }
 
+// A file the compiler or objdump wrote; a missing one is an error, not an
+// empty call graph.
 std::string read_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
+  if (!in) throw CodegenError("stack bound: cannot read " + path.string());
   std::ostringstream s;
   s << in.rdbuf();
+  if (in.bad()) throw CodegenError("stack bound: cannot read " + path.string());
   return s.str();
 }
 
@@ -102,7 +106,8 @@ void write_file(const fs::path& path, const std::string& text) {
 void run_or_throw(const std::vector<std::string>& argv, const fs::path& log, const std::string& what) {
   const int status = run(argv, log);
   if (status == 0) return;
-  std::string message = read_file(log);
+  std::error_code ec;
+  std::string message = fs::exists(log, ec) ? read_file(log) : std::string{};  // none if the tool never started
   if (message.size() > 4000) message = message.substr(0, 4000) + "\n...";
   throw CodegenError("stack bound: " + what + " failed (" + (status < 0 ? std::string("could not run") : "exit status " + std::to_string(status)) +
                      "; `dsarl codegen --no-stack-bound` skips the bound, apt-get install gcc-arm-none-eabi "
