@@ -10,8 +10,10 @@ dsarl_generated_kernel(dsarl_bench_kernel_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weight
   PRECISION q16 NAME dsarl_invisible_q16)
 dsarl_generated_kernel(dsarl_bench_kernel_q8w16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
   PRECISION q8w16 NAME dsarl_invisible_q8w16)
+dsarl_generated_kernel(dsarl_bench_kernel_float WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION float NAME dsarl_invisible_float)
 add_executable(dsarl_bench_decide decide_bench.cpp)
-target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kernel_q16 dsarl_bench_kernel_q8w16
+target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kernel_q16 dsarl_bench_kernel_q8w16 dsarl_bench_kernel_float
   benchmark::benchmark)
 target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_BENCH_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json")
 if(Torch_FOUND)

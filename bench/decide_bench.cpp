@@ -1,6 +1,6 @@
 // Per-decision latency of DSARL's 80-action lookahead (5 humans, 1 thread),
 // every engine in one process on the same observation:
-//   generated q16 / q8w16 kernels (hoisted)  vs  reference fixed point without hoisting
+//   generated q16 / q8w16 / float32 kernels (hoisted)  vs  reference fixed point without hoisting
 //   vs  the float reference (features + network)  vs  libtorch's forward pass
 //   of the same 80 x 5 batch (network only, OpenBLAS).
 // Quote medians of --benchmark_repetitions and ratios from one run.
@@ -12,6 +12,7 @@
 #include "dsarl/model/joint_state.hpp"
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/runtime/qnet_reference.hpp"
+#include "dsarl_invisible_float.hpp"
 #include "dsarl_invisible_q16.hpp"
 #include "dsarl_invisible_q8w16.hpp"
 #ifdef DSARL_HAVE_TORCH
@@ -63,6 +64,16 @@ void BM_Decide_GeneratedQ8w16(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Decide_GeneratedQ8w16)->Unit(benchmark::kMicrosecond);
+
+void BM_Decide_GeneratedFloat32(benchmark::State& state) {
+  Scene& s = scene();
+  dsarl::q::Decision d{};
+  for (auto _ : state) {
+    dsarl_generated::dsarl_invisible_float::decide(s.obs, d);
+    benchmark::DoNotOptimize(d);
+  }
+}
+BENCHMARK(BM_Decide_GeneratedFloat32)->Unit(benchmark::kMicrosecond);
 
 void BM_Decide_ReferenceNoHoisting(benchmark::State& state) {
   Scene& s = scene();

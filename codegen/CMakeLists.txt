@@ -6,6 +6,7 @@ add_library(dsarl_codegen
   src/quantize.cpp
   src/emit.cpp
   src/fixed_engine.cpp
+  src/float_kernel.cpp
   src/compare.cpp
   src/recorded_observations.cpp
   src/stack_bound.cpp
@@ -18,7 +19,7 @@ target_include_directories(dsarl_codegen PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/con
 target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
 dsarl_warnings(dsarl_codegen)
 
-# dsarl_generated_kernel(<target> WEIGHTS <file> PRECISION <q16|q8w16> [NAME <id>] [EPISODES <n>])
+# dsarl_generated_kernel(<target> WEIGHTS <file> PRECISION <q16|q8w16|float> [NAME <id>] [EPISODES <n>])
 # Runs `dsarl codegen` at build time and builds the generated C++ as a static
 # library <target>, which tests and benchmarks link. The output lives in the
 # build tree only.

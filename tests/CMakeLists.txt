@@ -68,6 +68,8 @@ dsarl_generated_kernel(dsarl_test_kernel_dsarl_q8w16 WEIGHTS ${CMAKE_SOURCE_DIR}
   PRECISION q8w16 NAME dsarl_invisible_q8w16 EPISODES ${DSARL_GENERATED_EPISODES})
 dsarl_generated_kernel(dsarl_test_kernel_sarl_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/sarl_invisible.json
   PRECISION q16 NAME sarl_invisible_q16 EPISODES ${DSARL_GENERATED_EPISODES})
+dsarl_generated_kernel(dsarl_test_kernel_dsarl_float WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
+  PRECISION float NAME dsarl_invisible_float)
 add_executable(dsarl_codegen_tests codegen/codegen_test.cpp)
 target_link_libraries(dsarl_codegen_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16
   dsarl_test_kernel_dsarl_q8w16 dsarl_test_kernel_sarl_q16 GTest::gtest_main)
@@ -76,6 +78,13 @@ target_compile_definitions(dsarl_codegen_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAK
 dsarl_warnings(dsarl_codegen_tests)
 gtest_discover_tests(dsarl_codegen_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
 
+# The float32 kernel against the in-memory float engine and the float policy.
+add_executable(dsarl_float_kernel_tests codegen/float_kernel_test.cpp)
+target_link_libraries(dsarl_float_kernel_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_float GTest::gtest_main)
+target_compile_definitions(dsarl_float_kernel_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights")
+dsarl_warnings(dsarl_float_kernel_tests)
+gtest_discover_tests(dsarl_float_kernel_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+
 # The call-graph stack bound behind the codegen report's worst-case stack.
 add_executable(dsarl_stack_bound_tests codegen/stack_bound_test.cpp)
 target_link_libraries(dsarl_stack_bound_tests PRIVATE dsarl_codegen GTest::gtest_main)
@@ -83,15 +92,18 @@ dsarl_warnings(dsarl_stack_bound_tests)
 gtest_discover_tests(dsarl_stack_bound_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
 add_executable(dsarl_noheap_tests codegen/no_heap_test.cpp)
-target_link_libraries(dsarl_noheap_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16 GTest::gtest_main)
+target_link_libraries(dsarl_noheap_tests PRIVATE dsarl_codegen dsarl_test_kernel_dsarl_q16 dsarl_test_kernel_dsarl_float
+  GTest::gtest_main)
 target_link_options(dsarl_noheap_tests PRIVATE -Wl,--wrap=malloc -Wl,--wrap=calloc -Wl,--wrap=realloc)
 target_compile_definitions(dsarl_noheap_tests PRIVATE DSARL_WEIGHTS_DIR="${CMAKE_SOURCE_DIR}/weights")
 dsarl_warnings(dsarl_noheap_tests)
 gtest_discover_tests(dsarl_noheap_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 
-# The generated kernel is built without exceptions: nothing in it may throw.
+# The generated kernels are built without exceptions: nothing in them may throw.
 add_test(NAME generated_kernel_has_no_exceptions
   COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_q16> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")
+add_test(NAME generated_float_kernel_has_no_exceptions
+  COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_float> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")
 
 # Cortex-M images (QEMU mps2-an386/an500) bit-identical with the host build.
 include(target/HostSide.cmake)

@@ -41,7 +41,9 @@ class ComparingPolicy final : public sim::RobotPolicy {
       if (decision_.action == float_.last_action()) ++a.same_action;
       // The fixed engine's reward estimates, from the runtime's own code.
       q::Decision scratch{};
-      const bool prepared = q::begin_decision(engines_[e].second->policy(), obs_, scratch, *ctx_);
+      const q::Policy* fixed = engines_[e].second->fixed_policy();
+      const float* float_rewards = engines_[e].second->reward_estimates();
+      const bool prepared = fixed != nullptr ? q::begin_decision(*fixed, obs_, scratch, *ctx_) : float_rewards != nullptr;
       const std::vector<double>& fr = float_.action_rewards();
       for (std::size_t k = 0; k < fv.size(); ++k) {
         const double fixed_value = std::ldexp(decision_.values[k], -q::kValueFracBits);
@@ -51,7 +53,9 @@ class ComparingPolicy final : public sim::RobotPolicy {
         ++counts_[e];
         ++a.actions;
         if (prepared && k < fr.size()) {
-          const double fixed_reward = q::action_features(engines_[e].second->policy(), *ctx_, static_cast<int>(k), rows_, 14).to_double();
+          const double fixed_reward = fixed != nullptr
+                                          ? q::action_features(*fixed, *ctx_, static_cast<int>(k), rows_, 14).to_double()
+                                          : static_cast<double>(float_rewards[k]);
           if (std::fabs(fixed_reward - fr[k]) > 0.01) {
             ++a.reward_mismatches;
           } else {

@@ -56,16 +56,9 @@ int embed_width(const QuantizedPolicy& qp) {
   return std::min((w + 1) / 2 * 2, max_width(qp));
 }
 
-std::int64_t mlp_macs(const QuantizedPolicy::MlpTables* t, int first = 0) {
-  std::int64_t s = 0;
-  if (t == nullptr) return 0;
-  for (std::size_t l = static_cast<std::size_t>(first); l < t->layers.size(); ++l) {
-    s += static_cast<std::int64_t>(t->layers[l].view.in) * t->layers[l].view.out;
-  }
-  return s;
-}
+}  // namespace
 
-std::string cpp_name(const std::string& layer) {  // "mlp1.0" -> "kMlp1_0"
+std::string cpp_layer_name(const std::string& layer) {
   std::string s = "k";
   bool up = true;
   for (char c : layer) {
@@ -78,6 +71,10 @@ std::string cpp_name(const std::string& layer) {  // "mlp1.0" -> "kMlp1_0"
   }
   return s;
 }
+
+const char* reward_kind_name(RewardKind k) { return k == RewardKind::kPaper ? "kPaper" : "kCrowdNav"; }
+
+namespace {
 
 std::string q16(Q16 v) { return "Q16::from_raw(" + std::to_string(v.raw) + ")"; }
 
@@ -92,8 +89,6 @@ void emit_array(std::ostringstream& o, const std::string& type, const std::strin
   }
   o << "};\n";
 }
-
-const char* reward_kind(RewardKind k) { return k == RewardKind::kPaper ? "kPaper" : "kCrowdNav"; }
 
 std::string multiplier(q::Multiplier m) { return "{" + std::to_string(m.mult) + ", " + std::to_string(m.shift) + "}"; }
 
@@ -151,28 +146,50 @@ Footprint footprint(const QuantizedPolicy& qp) {
   return f;
 }
 
-MacCount count_macs(const QuantizedPolicy& qp, int n) {
+std::vector<std::pair<int, int>>& NetShape::mlp(const std::string& name) {
+  if (name == "mlp1") return mlp1;
+  if (name == "mlp2") return mlp2;
+  if (name == "attention") return attention;
+  if (name == "attention2") return attention2;
+  if (name == "mlp3") return mlp3;
+  throw CodegenError("no MLP named '" + name + "'");
+}
+
+NetShape net_shape(const QuantizedPolicy& qp) {
+  NetShape s;
+  s.actions = qp.policy.actions.count;
+  s.map_size = map_size(qp);
+  s.global_state = qp.policy.net.with_global_state != 0;
+  for (const auto& m : qp.mlps) {
+    for (const auto& L : m.layers) s.mlp(m.name).emplace_back(L.view.in, L.view.out);
+  }
+  return s;
+}
+
+MacCount count_macs(const NetShape& s, int n) {
+  auto macs = [](const std::vector<std::pair<int, int>>& m) {
+    std::int64_t t = 0;
+    for (const auto& [in, out] : m) t += static_cast<std::int64_t>(in) * out;
+    return t;
+  };
   MacCount c;
   c.humans = n;
-  const std::int64_t A = qp.policy.actions.count;
-  const auto* mlp1 = qp.find("mlp1");
-  const auto* mlp2 = qp.find("mlp2");
-  const auto* att = qp.find("attention");
-  const auto* att2 = qp.find("attention2");
-  const auto* mlp3 = qp.find("mlp3");
-  const std::int64_t ed = mlp1->layers.back().view.out;
-  const std::int64_t pd = mlp2->layers.back().view.out;
-  const bool dsarl = att2 != nullptr;
-  const std::int64_t per_human = mlp_macs(mlp1) + mlp_macs(mlp2) + mlp_macs(att) + mlp_macs(att2) + pd + (dsarl ? ed : 0);
-  c.naive = A * (n * per_human + mlp_macs(mlp3));
-  const std::int64_t w1 = mlp1->layers[0].view.out;
-  const std::int64_t maps = map_size(qp);
-  const std::int64_t att_mean = qp.policy.net.with_global_state ? ed * att->layers[0].view.out : 0;
-  const std::int64_t att2_mean = dsarl ? pd * att2->layers[0].view.out : 0;
+  const std::int64_t A = s.actions;
+  const std::int64_t ed = s.mlp1.back().second;
+  const std::int64_t pd = s.mlp2.back().second;
+  const bool dsarl = !s.attention2.empty();
+  const std::int64_t per_human = macs(s.mlp1) + macs(s.mlp2) + macs(s.attention) + macs(s.attention2) + pd + (dsarl ? ed : 0);
+  c.naive = A * (n * per_human + macs(s.mlp3));
+  const std::int64_t w1 = s.mlp1.front().second;
+  const std::int64_t maps = s.map_size;
+  const std::int64_t att_mean = s.global_state ? ed * s.attention.front().second : 0;
+  const std::int64_t att2_mean = dsarl ? pd * s.attention2.front().second : 0;
   const std::int64_t per_human_hoisted = per_human - maps * w1 - att_mean - att2_mean;
-  c.executed = n * maps * w1 + A * (n * per_human_hoisted + att_mean + att2_mean + mlp_macs(mlp3));
+  c.executed = n * maps * w1 + A * (n * per_human_hoisted + att_mean + att2_mean + macs(s.mlp3));
   return c;
 }
+
+MacCount count_macs(const QuantizedPolicy& qp, int n) { return count_macs(net_shape(qp), n); }
 
 std::string generated_header(const QuantizedPolicy& qp, const EmitOptions& opt) {
   std::ostringstream o;
@@ -215,7 +232,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
   for (const auto& m : qp.mlps) {
     for (std::size_t l = 0; l < m.layers.size(); ++l) {
       const auto& L = m.layers[l];
-      const std::string n = cpp_name(L.name);
+      const std::string n = cpp_layer_name(L.name);
       o << "// " << L.name << ": " << L.view.in << " -> " << L.view.out << (L.view.relu ? ", ReLU" : "")
         << (L.view.output_value ? ", output V in Q8.24" : ", output int16")
         << (L.view.int32_accumulate ? ", int32 accumulation" : "") << "\n";
@@ -229,9 +246,9 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
       }
       o << "};\n\n";
     }
-    o << "const DenseLayer " << cpp_name(m.name) << "[" << m.layers.size() << "] = {\n";
+    o << "const DenseLayer " << cpp_layer_name(m.name) << "[" << m.layers.size() << "] = {\n";
     for (const auto& L : m.layers) {
-      const std::string n = cpp_name(L.name);
+      const std::string n = cpp_layer_name(L.name);
       o << "    {" << L.view.in << ", " << L.view.out << ", " << (L.w16.empty() ? "nullptr" : n + "_weight") << ", "
         << (L.w8.empty() ? "nullptr" : n + "_weight") << ", " << n << "_bias, " << n << "_requant, "
         << int{L.view.relu} << ", " << int{L.view.output_value} << ", " << int{L.view.int32_accumulate} << "},\n";
@@ -259,7 +276,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
   auto mlp_ref = [&](const std::string& name) -> std::string {
     const auto* t = qp.find(name);
     if (t == nullptr) return "{nullptr, 0}";
-    return "{" + cpp_name(name) + ", " + std::to_string(t->layers.size()) + "}";
+    return "{" + cpp_layer_name(name) + ", " + std::to_string(t->layers.size()) + "}";
   };
   const q::Network& net = p.net;
   o << "\nconst dsarl::q::Policy kPolicy = {\n"
@@ -273,7 +290,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
     << p.actions.rotation_samples << ", kSpeedFraction, kHeadingCos, kHeadingSin},\n"
     << "    " << q16(p.time_step) << ",  // time step\n"
     << "    " << q16(p.log_gamma) << ",  // ln(gamma)\n"
-    << "    {dsarl::RewardKind::" << reward_kind(p.reward.kind) << ", " << q16(p.reward.success_reward) << ", "
+    << "    {dsarl::RewardKind::" << reward_kind_name(p.reward.kind) << ", " << q16(p.reward.success_reward) << ", "
     << q16(p.reward.collision_penalty) << ", " << q16(p.reward.discomfort_dist) << ", "
     << q16(p.reward.discomfort_penalty_factor) << "},\n"
     << "    " << p.max_humans << ",  // max humans\n};\n\n"
@@ -294,11 +311,9 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
   return o.str();
 }
 
-namespace {
-
 // "dsarl::q::decide_hoisted" from a mangled symbol: demangled, without
 // template arguments and parameters; the symbol itself if it is no C++ name.
-std::string short_name(const std::string& symbol) {
+std::string short_symbol_name(const std::string& symbol) {
   int status = 0;
   char* demangled = abi::__cxa_demangle(symbol.c_str(), nullptr, nullptr, &status);
   if (status != 0 || demangled == nullptr) return symbol;
@@ -316,7 +331,7 @@ std::string short_name(const std::string& symbol) {
   return out;
 }
 
-std::string stack_text(const TargetStack& stack, const Footprint& f) {
+std::string stack_report_text(const TargetStack& stack, std::int64_t board_workspace_bytes, const char* workspace_name) {
   if (!stack.computed) return "not computed (" + (stack.not_computed_why.empty() ? std::string("no bound asked for") : stack.not_computed_why) + ").";
   std::ostringstream o;
   o << "**" << stack.bound.bytes << " bytes**, a call-graph bound: every function's frame from GCC's\n"
@@ -328,13 +343,11 @@ std::string stack_text(const TargetStack& stack, const Footprint& f) {
   }
   o << ", the deepest chain of calls summed. Compiled by " << stack.compiler << " with\n  `" << stack.flags << "`.\n"
     << "  Deepest chain: ";
-  for (std::size_t i = 0; i < stack.bound.path.size(); ++i) o << (i ? " -> " : "") << short_name(stack.bound.path[i]);
-  o << ".\n  RAM for decide() on a board: the compact workspace " << f.compact_workspace_bytes << " + the stack "
-    << stack.bound.bytes << " = " << f.compact_workspace_bytes + stack.bound.bytes << " bytes (the caller's own frames and interrupts come on top).";
+  for (std::size_t i = 0; i < stack.bound.path.size(); ++i) o << (i ? " -> " : "") << short_symbol_name(stack.bound.path[i]);
+  o << ".\n  RAM for decide() on a board: the " << workspace_name << " " << board_workspace_bytes << " + the stack "
+    << stack.bound.bytes << " = " << board_workspace_bytes + stack.bound.bytes << " bytes (the caller's own frames and interrupts come on top).";
   return o.str();
 }
-
-}  // namespace
 
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
   const Footprint f = footprint(qp);
@@ -375,7 +388,7 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << f.width << ", " << f.block << " actions per pass); " << f.compact_workspace_bytes
     << " bytes built with DSARL_COMPACT_WORKSPACE (one action per pass, local maps not hoisted), as the\n"
     << "  Cortex-M images are.\n"
-    << "- Worst-case stack of decide() on Cortex-M4: " << stack_text(opt.stack, f) << "\n"
+    << "- Worst-case stack of decide() on Cortex-M4: " << stack_report_text(opt.stack, f.compact_workspace_bytes, "compact workspace") << "\n"
     << "- Measured on Cortex-M4 (QEMU): image flash and RAM from `arm-none-eabi-size`, the stack seen by\n"
     << "  stack painting: `bench/mcu/mcu_report.py` (README, section Cortex-M4 / M7 on QEMU).\n";
   return o.str();
@@ -409,35 +422,37 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
   j["footprint"] = {{"flash_bytes", f.flash_bytes}, {"weight_bytes", f.weight_bytes}, {"workspace_bytes", f.workspace_bytes},
                     {"compact_workspace_bytes", f.compact_workspace_bytes},
                     {"max_humans", f.max_humans}, {"width", f.width}, {"block", f.block}};
-  if (opt.stack.computed) {
-    std::vector<std::string> path;
-    for (const std::string& s : opt.stack.bound.path) path.push_back(short_name(s));
-    j["footprint"]["stack_bytes"] = opt.stack.bound.bytes;
-    j["footprint"]["stack_path"] = path;
-    j["footprint"]["stack_compiler"] = opt.stack.compiler;
-    j["footprint"]["stack_flags"] = opt.stack.flags;
-  } else {
-    j["footprint"]["stack_bytes"] = nullptr;
-    j["footprint"]["stack_not_computed"] = opt.stack.not_computed_why;
-  }
+  add_stack_json(opt.stack, j["footprint"]);
   return j.dump(2) + "\n";
 }
 
-EmittedFiles emit(const QuantizedPolicy& qp, const EmitOptions& opt, const std::string& dir) {
+void add_stack_json(const TargetStack& stack, nlohmann::json& footprint) {
+  if (stack.computed) {
+    std::vector<std::string> path;
+    for (const std::string& s : stack.bound.path) path.push_back(short_symbol_name(s));
+    footprint["stack_bytes"] = stack.bound.bytes;
+    footprint["stack_path"] = path;
+    footprint["stack_compiler"] = stack.compiler;
+    footprint["stack_flags"] = stack.flags;
+  } else {
+    footprint["stack_bytes"] = nullptr;
+    footprint["stack_not_computed"] = stack.not_computed_why;
+  }
+}
+
+EmittedFiles write_kernel_files(const std::string& dir, const std::string& name, const std::string& header,
+                                const std::string& source, const std::string& md, const std::string& json) {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw CodegenError("cannot create output directory '" + dir + "': " + ec.message());
   EmittedFiles files;
-  files.header = (fs::path(dir) / (opt.name + ".hpp")).string();
-  files.source = (fs::path(dir) / (opt.name + ".cpp")).string();
-  files.report_md = (fs::path(dir) / (opt.name + "_report.md")).string();
-  files.report_json = (fs::path(dir) / (opt.name + "_report.json")).string();
+  files.header = (fs::path(dir) / (name + ".hpp")).string();
+  files.source = (fs::path(dir) / (name + ".cpp")).string();
+  files.report_md = (fs::path(dir) / (name + "_report.md")).string();
+  files.report_json = (fs::path(dir) / (name + "_report.json")).string();
   const std::vector<std::pair<std::string, std::string>> out = {
-      {files.header, generated_header(qp, opt)},
-      {files.source, generated_source(qp, opt)},
-      {files.report_md, report_markdown(qp, opt)},
-      {files.report_json, report_json(qp, opt)}};
+      {files.header, header}, {files.source, source}, {files.report_md, md}, {files.report_json, json}};
   std::vector<std::string> temps;
   for (const auto& [path, text] : out) {
     const std::string tmp = path + ".tmp";
@@ -456,6 +471,11 @@ EmittedFiles emit(const QuantizedPolicy& qp, const EmitOptions& opt, const std::
     if (ec) throw CodegenError("cannot rename '" + temps[i] + "': " + ec.message());
   }
   return files;
+}
+
+EmittedFiles emit(const QuantizedPolicy& qp, const EmitOptions& opt, const std::string& dir) {
+  return write_kernel_files(dir, opt.name, generated_header(qp, opt), generated_source(qp, opt), report_markdown(qp, opt),
+                            report_json(qp, opt));
 }
 
 }  // namespace dsarl::codegen

@@ -28,7 +28,7 @@ class ReferenceEngine final : public DecisionEngine {
   explicit ReferenceEngine(std::shared_ptr<const QuantizedPolicy> t)
       : tables_(std::move(t)), ws_(std::make_unique<q::ReferenceWorkspace<kHostMaxHumans>>()) {}
   void decide(const q::Observation& obs, q::Decision& out) override { q::decide_reference(tables_->policy, obs, out, *ws_); }
-  const q::Policy& policy() const override { return tables_->policy; }
+  const q::Policy* fixed_policy() const override { return &tables_->policy; }
 
  private:
   std::shared_ptr<const QuantizedPolicy> tables_;
@@ -41,7 +41,7 @@ class HoistedEngine final : public DecisionEngine {
   explicit HoistedEngine(std::shared_ptr<const QuantizedPolicy> t)
       : tables_(std::move(t)), ws_(std::make_unique<Workspace>()) {}
   void decide(const q::Observation& obs, q::Decision& out) override { q::decide_hoisted(tables_->policy, obs, out, *ws_); }
-  const q::Policy& policy() const override { return tables_->policy; }
+  const q::Policy* fixed_policy() const override { return &tables_->policy; }
 
  private:
   std::shared_ptr<const QuantizedPolicy> tables_;

@@ -261,8 +261,7 @@ void point_views(QuantizedPolicy& qp) {
 
 }  // namespace
 
-std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& cal,
-                                          int max_humans) {
+void check_supported(const model::Model& m, int max_humans) {
   model::validate(m);
   FloatGraph check(m);  // throws for unsupported architectures
   const model::Architecture& a = m.arch;
@@ -273,9 +272,8 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
     throw CodegenError("action space of " + std::to_string(m.actions.count()) + " actions exceeds the engine's " + std::to_string(q::kMaxDecisionActions));
   }
   if (a.input_dim() > q::kMaxInputDim) throw CodegenError("input width " + std::to_string(a.input_dim()) + " exceeds " + std::to_string(q::kMaxInputDim));
-  if (m.lookahead != model::LookaheadMode::kConstantVelocity) {
-    // Not an error: a board can only run constant velocity; say so in the report.
-  }
+  // A model trained with the oracle lookahead is not an error: a board can
+  // only run constant velocity; the reports say so.
   const int ed = a.mlp1.back();
   const int pd = a.mlp2.back();
   if (a.kind == model::PolicyKind::kDsarl && ed != pd) {
@@ -284,6 +282,13 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   if (a.attention.back() != 1 || a.mlp3.back() != 1 || (a.kind == model::PolicyKind::kDsarl && a.attention2.back() != 1)) {
     throw CodegenError("attention and mlp3 must end in one output");
   }
+}
+
+std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& cal,
+                                          int max_humans) {
+  check_supported(m, max_humans);
+  const model::Architecture& a = m.arch;
+  const int pd = a.mlp2.back();
   if (cal.ranges.input_max.size() != static_cast<std::size_t>(a.input_dim())) {
     throw CodegenError("calibration was made for another input width");
   }

@@ -17,6 +17,7 @@
 #include "dsarl/codegen/compare.hpp"
 #include "dsarl/codegen/emit.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
+#include "dsarl/codegen/float_kernel.hpp"
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/model/value_net.hpp"
@@ -155,6 +156,9 @@ void print_progress(const char* what, std::uint32_t done, std::uint32_t total, b
 std::shared_ptr<dsarl::codegen::DecisionEngine> fixed_engine(const dsarl::model::Model& m, const std::string& precision,
                                                             const dsarl::codegen::CalibrationOptions& cal, int max_humans,
                                                             bool quiet) {
+  if (precision == "float32") {  // the float kernel: no calibration
+    return dsarl::codegen::make_float_engine(dsarl::codegen::float_tables(m, max_humans));
+  }
   const dsarl::codegen::Precision p = dsarl::codegen::parse_precision(precision);
   const dsarl::codegen::Calibration c = dsarl::codegen::calibrate(
       m, cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); });
@@ -167,7 +171,8 @@ class SharedEngine final : public dsarl::codegen::DecisionEngine {
  public:
   explicit SharedEngine(std::shared_ptr<dsarl::codegen::DecisionEngine> e) : e_(std::move(e)) {}
   void decide(const dsarl::q::Observation& o, dsarl::q::Decision& d) override { e_->decide(o, d); }
-  const dsarl::q::Policy& policy() const override { return e_->policy(); }
+  const dsarl::q::Policy* fixed_policy() const override { return e_->fixed_policy(); }
+  const float* reward_estimates() const override { return e_->reward_estimates(); }
 
  private:
   std::shared_ptr<dsarl::codegen::DecisionEngine> e_;
@@ -218,9 +223,10 @@ int main(int argc, char** argv) {
   int eval_max_humans = 10;
   dsarl::codegen::CalibrationOptions eval_cal;
   eval->add_option("--engine", eval_engine,
-                   "learned policies: float (reference network) or q16 / q8w16 (fixed-point kernel, quantized in memory "
-                   "exactly as `dsarl codegen` does; constant-velocity lookahead)")
-      ->check(CLI::IsMember({"float", "q16", "q8w16"}))
+                   "learned policies: float (the host's reference: double features, float network), float32 (the "
+                   "board's float kernel, `dsarl codegen --precision float`) or q16 / q8w16 (fixed-point kernel, "
+                   "quantized in memory exactly as `dsarl codegen` does); the kernels look ahead with constant velocity")
+      ->check(CLI::IsMember({"float", "float32", "q16", "q8w16"}))
       ->capture_default_str();
   eval->add_option("--max-humans", eval_max_humans, "fixed-point engines: humans valued (nearest first)")
       ->check(CLI::Range(1, dsarl::q::kObservationCapacity))
@@ -259,15 +265,17 @@ int main(int argc, char** argv) {
 
   // codegen
   CLI::App* codegenc = app.add_subcommand(
-      "codegen", "convert a weights file into generated fixed-point C++ (decide() over every action) plus a report");
+      "codegen", "convert a weights file into generated fixed-point (or float32) C++ (decide() over every action) plus a report");
   std::string cg_weights, cg_out, cg_precision = "q16", cg_name;
   int cg_max_humans = 10;
   bool cg_quiet = false, cg_no_stack_bound = false;
   dsarl::codegen::CalibrationOptions cg_cal;
   codegenc->add_option("weights", cg_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
   codegenc->add_option("--out", cg_out, "output directory for NAME.hpp, NAME.cpp, NAME_report.md and NAME_report.json")->required();
-  codegenc->add_option("--precision", cg_precision, "q16 (int16 weights) or q8w16 (int8 weights, int16 activations)")
-      ->check(CLI::IsMember({"q16", "q8w16"}))
+  codegenc->add_option("--precision", cg_precision,
+                       "q16 (int16 weights), q8w16 (int8 weights, int16 activations) or float (float32 weights and "
+                       "arithmetic, for boards with an FPU; no calibration)")
+      ->check(CLI::IsMember({"q16", "q8w16", "float"}))
       ->capture_default_str();
   codegenc->add_option("--name", cg_name, "C++ name of the kernel (default: weights file stem + _ + precision)");
   codegenc->add_option("--max-humans", cg_max_humans, "humans the kernel values; with more in view it takes the nearest")
@@ -295,8 +303,8 @@ int main(int argc, char** argv) {
   dsarl::codegen::CompareOptions cmp;
   bool cmp_quiet = false;
   comparec->add_option("--policy", cmp_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
-  comparec->add_option("--engines", cmp_engines, "fixed-point engines to compare")
-      ->check(CLI::IsMember({"q16", "q8w16"}))
+  comparec->add_option("--engines", cmp_engines, "kernels to compare: q16, q8w16 (fixed point), float32 (the float kernel)")
+      ->check(CLI::IsMember({"q16", "q8w16", "float32"}))
       ->capture_default_str();
   comparec->add_option("--phase", cmp_phase, "case set the float policy runs: test, val or train")
       ->check(CLI::IsMember({"test", "val", "train"}))
@@ -434,9 +442,9 @@ int main(int argc, char** argv) {
       dsarl::tools::validate_case_range(eo.phase, eo.first, eo.count);
       const dsarl::sim::WorldConfig config = build_world(eval_world, eval, dsarl::tools::default_world(eo.policy));
       if (eval_engine != "float") {
-        if (eo.policy == "orca") throw std::invalid_argument("--engine: only learned policies have fixed-point engines");
+        if (eo.policy == "orca") throw std::invalid_argument("--engine: only learned policies have kernels");
         if (!eo.lookahead.empty() && eo.lookahead != "constant_velocity") {
-          throw std::invalid_argument("--engine " + eval_engine + ": the fixed-point kernel looks ahead with constant velocity only");
+          throw std::invalid_argument("--engine " + eval_engine + ": the kernel looks ahead with constant velocity only");
         }
         const dsarl::model::Model m = dsarl::model::load_model(eo.policy);
         auto engine = fixed_engine(m, eval_engine, eval_cal, eval_max_humans, eval_quiet);
@@ -537,28 +545,43 @@ int main(int argc, char** argv) {
     if (codegenc->parsed()) {
       const std::string bytes = dsarl::model::read_weights_file(cg_weights);  // one read: the model and its fingerprint
       const dsarl::model::Model m = dsarl::model::parse_model(bytes, cg_weights);
-      const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
       dsarl::codegen::EmitOptions eopt;
       eopt.source = cg_weights;
       eopt.fingerprint = dsarl::codegen::fingerprint_of(bytes);
       eopt.name = dsarl::codegen::identifier_from(
           cg_name.empty() ? std::filesystem::path(cg_weights).stem().string() + "_" + cg_precision : cg_name);
-      const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
-          m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
-      const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
-      if (cg_no_stack_bound) {
-        eopt.stack.not_computed_why = "--no-stack-bound";
-      } else {
+      // The worst-case stack of decide() on Cortex-M4, from the texts about to be written.
+      auto bound_stack = [&](const std::string& header, const std::string& source) {
+        if (cg_no_stack_bound) {
+          eopt.stack.not_computed_why = "--no-stack-bound";
+          return;
+        }
         if (!cg_quiet) std::fprintf(stderr, "codegen: bounding decide()'s stack on Cortex-M4 (arm-none-eabi-g++, a few seconds)\n");
-        eopt.stack = dsarl::codegen::target_stack_bound(eopt.name, dsarl::codegen::generated_header(*qp, eopt),
-                                                        dsarl::codegen::generated_source(*qp, eopt),
-                                                        dsarl::codegen::cortex_m4_toolchain());
+        eopt.stack = dsarl::codegen::target_stack_bound(eopt.name, header, source, dsarl::codegen::cortex_m4_toolchain());
+      };
+      dsarl::codegen::EmittedFiles files;
+      dsarl::codegen::MacCount macs;
+      dsarl::codegen::Footprint fp;
+      if (cg_precision == "float") {
+        const auto ft = dsarl::codegen::float_tables(m, cg_max_humans);
+        bound_stack(dsarl::codegen::generated_header(*ft, eopt), dsarl::codegen::generated_source(*ft, eopt));
+        files = dsarl::codegen::emit(*ft, eopt, cg_out);
+        macs = dsarl::codegen::count_macs(*ft, 5);
+        fp = dsarl::codegen::footprint(*ft);
+        std::printf("%s: %s float32, %d actions, no calibration\n", eopt.name.c_str(), dsarl::model::to_string(ft->kind),
+                    ft->policy.actions.count);
+      } else {
+        const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
+        const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
+            m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
+        const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
+        bound_stack(dsarl::codegen::generated_header(*qp, eopt), dsarl::codegen::generated_source(*qp, eopt));
+        files = dsarl::codegen::emit(*qp, eopt, cg_out);
+        macs = dsarl::codegen::count_macs(*qp, 5);
+        fp = dsarl::codegen::footprint(*qp);
+        std::printf("%s: %s %s, %d actions, %u calibration decisions\n", eopt.name.c_str(), dsarl::model::to_string(qp->kind),
+                    cg_precision.c_str(), qp->policy.actions.count, cal.decisions);
       }
-      const dsarl::codegen::EmittedFiles files = dsarl::codegen::emit(*qp, eopt, cg_out);
-      const dsarl::codegen::MacCount macs = dsarl::codegen::count_macs(*qp, 5);
-      const dsarl::codegen::Footprint fp = dsarl::codegen::footprint(*qp);
-      std::printf("%s: %s %s, %d actions, %u calibration decisions\n", eopt.name.c_str(), dsarl::model::to_string(qp->kind),
-                  cg_precision.c_str(), qp->policy.actions.count, cal.decisions);
       std::printf("MACs per decision with 5 humans: %lld naive, %lld executed (%.2fx fewer)\n",
                   static_cast<long long>(macs.naive), static_cast<long long>(macs.executed),
                   static_cast<double>(macs.naive) / static_cast<double>(macs.executed));

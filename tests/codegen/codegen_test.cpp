@@ -361,7 +361,7 @@ TEST(HoistedKernel, NarrowEmbedRowsWithAOneLayerMlp1EqualTheReference) {
       ASSERT_TRUE(codegen::to_observation(world.robot(), world.observation(), o, nullptr));
       q::Decision r{}, h{};
       reference->decide(o, r);
-      q::decide_hoisted(reference->policy(), o, h, narrow);
+      q::decide_hoisted(*reference->fixed_policy(), o, h, narrow);
       ASSERT_EQ(r.status, q::DecisionStatus::kOk);
       std::string why;
       ASSERT_TRUE(same_decision(r, h, why)) << "observation " << seen << ": " << why;

@@ -8,6 +8,7 @@
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/sim/world.hpp"
+#include "dsarl_invisible_float.hpp"
 #include "dsarl_invisible_q16.hpp"
 
 namespace {
@@ -63,7 +64,8 @@ TEST(NoHeap, TheCounterSeesAllocations) {
   EXPECT_EQ(g_allocations, 2);
 }
 
-TEST(NoHeap, DecideAllocatesNothing) {
+// Both kinds of generated kernel: fixed point and float32.
+void expect_no_allocation(void (*decide)(const dsarl::q::Observation&, dsarl::q::Decision&)) {
   const dsarl::model::Model model = dsarl::model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
   dsarl::sim::CrowdWorld world(model.env);
   world.reset(dsarl::sim::Phase::kTest, 3);
@@ -78,9 +80,13 @@ TEST(NoHeap, DecideAllocatesNothing) {
       for (int i = 5; i < 14; ++i) o.humans[i] = o.humans[i % 5];
     }
     o.human_count = human_count;
-    dsarl_generated::dsarl_invisible_q16::decide(o, d);
+    decide(o, d);
   }
   g_counting = false;
   EXPECT_EQ(g_allocations, 0);
   EXPECT_EQ(d.status, dsarl::q::DecisionStatus::kOk);
 }
+
+TEST(NoHeap, DecideAllocatesNothing) { expect_no_allocation(dsarl_generated::dsarl_invisible_q16::decide); }
+
+TEST(NoHeap, FloatDecideAllocatesNothing) { expect_no_allocation(dsarl_generated::dsarl_invisible_float::decide); }

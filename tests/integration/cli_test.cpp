@@ -355,6 +355,33 @@ TEST(CliCodegen, WritesKernelAndReport) {
       << n.output;
 }
 
+// --precision float: float32 weights in flash, the float engine, no
+// calibration; the same report sections and stack bound as fixed point.
+TEST(CliCodegen, FloatWritesKernelAndReport) {
+  const auto dir = temp_dir() / "gen_float";
+  const CliRun r = run("codegen " + weights_file("dsarl_invisible.json") + " --out " + dir.string() +
+                       " --precision float --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("dsarl float32, 80 actions, no calibration"), std::string::npos) << r.output;
+  for (const char* f : {"dsarl_invisible_float.hpp", "dsarl_invisible_float.cpp", "dsarl_invisible_float_report.md",
+                        "dsarl_invisible_float_report.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  }
+  std::ifstream src(dir / "dsarl_invisible_float.cpp");
+  std::stringstream ss;
+  ss << src.rdbuf();
+  EXPECT_NE(ss.str().find("const float kMlp1_0_weight[9150]"), std::string::npos);  // 150 x 61 float32 in flash
+  EXPECT_NE(ss.str().find("dsarl::f::decide(kPolicy, observation, decision, g_workspace);"), std::string::npos);
+  std::ifstream report_in(dir / "dsarl_invisible_float_report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  EXPECT_EQ(report["precision"], "float");
+  EXPECT_EQ(report["footprint"]["weight_bytes"].get<long long>() % 4, 0);
+  if (std::system("command -v arm-none-eabi-g++ > /dev/null 2>&1") == 0) {
+    ASSERT_TRUE(report["footprint"]["stack_bytes"].is_number_integer()) << report["footprint"].dump();
+    EXPECT_EQ(report["footprint"]["stack_path"][0], "dsarl_generated::dsarl_invisible_float::decide");
+  }
+}
+
 // A cross compiler that fails (here a stand-in that exits 1, as one without
 // newlib would at link time) fails codegen with the step, the way out and the
 // tool's own message, and leaves no partial output.
@@ -413,6 +440,7 @@ TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {
 
 TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
   expect_usage_error("eval --policy orca --engine q16 --cases 1", "--engine");
+  expect_usage_error("eval --policy orca --engine float32 --cases 1", "--engine");
   expect_usage_error("eval --policy " + weights_file("sarl_invisible.json") + " --engine q16 --lookahead oracle --cases 1",
                      "constant velocity");
 }

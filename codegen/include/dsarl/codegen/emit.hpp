@@ -5,7 +5,10 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <nlohmann/json_fwd.hpp>
 
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/codegen/target_stack.hpp"
@@ -27,7 +30,20 @@ struct MacCount {
   std::int64_t executed = 0;  // what the hoisted engine multiplies
 };
 
+// The layer shapes the MAC count needs, from either kind of tables: (in,
+// out) per layer of each MLP (attention2 empty for SARL).
+struct NetShape {
+  int actions = 0;
+  int map_size = 0;  // local map columns of mlp1's first layer
+  bool global_state = false;
+  std::vector<std::pair<int, int>> mlp1, mlp2, attention, attention2, mlp3;
+  // The list of an MLP by its CrowdNav name ("mlp1", ..., "mlp3").
+  std::vector<std::pair<int, int>>& mlp(const std::string& name);
+};
+
 Footprint footprint(const QuantizedPolicy& qp);
+NetShape net_shape(const QuantizedPolicy& qp);
+MacCount count_macs(const NetShape& shape, int humans);
 MacCount count_macs(const QuantizedPolicy& qp, int humans);
 
 struct EmitOptions {
@@ -50,6 +66,27 @@ std::string generated_header(const QuantizedPolicy& qp, const EmitOptions& optio
 std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& options);
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& options);
 std::string report_json(const QuantizedPolicy& qp, const EmitOptions& options);
+
+// Writes the four files through temporary names (see emit()).
+EmittedFiles write_kernel_files(const std::string& dir, const std::string& name, const std::string& header,
+                                const std::string& source, const std::string& report_md, const std::string& report_json);
+
+// The report's stack line: the bound, its deepest chain, and RAM = the
+// board's workspace + the bound.
+std::string stack_report_text(const TargetStack& stack, std::int64_t board_workspace_bytes, const char* workspace_name);
+
+// "dsarl::q::decide_hoisted" from a mangled symbol.
+std::string short_symbol_name(const std::string& symbol);
+
+// The report JSON's stack fields (stack_bytes, stack_path, ... or
+// stack_not_computed), into `footprint`.
+void add_stack_json(const TargetStack& stack, nlohmann::json& footprint);
+
+// "mlp1.0" -> "kMlp1_0": the C++ name of a layer's tables.
+std::string cpp_layer_name(const std::string& layer);
+
+// "kPaper" / "kCrowdNav": the generated RewardKind enumerator.
+const char* reward_kind_name(RewardKind k);
 
 // FNV-1a 64 of a byte string, as 16 hex digits.
 std::string fingerprint_of(const std::string& bytes);

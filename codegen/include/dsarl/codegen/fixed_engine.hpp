@@ -29,7 +29,12 @@ class DecisionEngine {
  public:
   virtual ~DecisionEngine() = default;
   virtual void decide(const q::Observation& obs, q::Decision& out) = 0;
-  virtual const q::Policy& policy() const = 0;
+  // The fixed-point tables, or nullptr for the float engine.
+  virtual const q::Policy* fixed_policy() const = 0;
+  // The float engine's reward estimate of each action in the last decide()
+  // (nullptr for fixed-point engines: their estimates come from the runtime's
+  // fixed_lookahead.hpp on fixed_policy()).
+  virtual const float* reward_estimates() const { return nullptr; }
 };
 
 // An engine over a QuantizedPolicy's in-memory tables (workspaces on the heap:

@@ -108,6 +108,11 @@ class QuantizedPolicy {
   const MlpTables* find(const std::string& name) const;
 };
 
+// What every kernel needs of a model (SARL/DSARL, shapes the engines hold,
+// 1 <= max_humans <= the observation capacity); throws CodegenError (or the
+// model's own validation error) naming what to fix.
+void check_supported(const model::Model& m, int max_humans);
+
 // Throws CodegenError naming the layer for unsupported architectures, shapes
 // the engines cannot hold, and out-of-range scales.
 std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& calibration,

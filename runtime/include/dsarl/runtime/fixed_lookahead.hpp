@@ -51,20 +51,64 @@ inline bool valid_observation(const Observation& o) {
   return true;
 }
 
-inline void action_velocity_q16(const ActionTable& t, int index, Q16 v_pref, Q16& vx, Q16& vy) {
+// Velocity of action `index` from an engine's action table (q::ActionTable
+// in Q16.16, f::ActionTable in float): action_space.hpp's order.
+template <class T, class Table>
+void table_velocity(const Table& t, int index, T v_pref, T& vx, T& vy) {
   if (t.include_stop) {
     if (index == 0) {
-      vx = Q16::from_raw(0);
-      vy = Q16::from_raw(0);
+      vx = T(0);
+      vy = T(0);
       return;
     }
     --index;
   }
   const int heading = index / t.speed_samples;
   const int speed = index % t.speed_samples;
-  const Q16 v = t.speed_fraction[speed] * v_pref;
+  const T v = t.speed_fraction[speed] * v_pref;
   vx = v * t.heading_cos[heading];
   vy = v * t.heading_sin[heading];
+}
+
+inline void action_velocity_q16(const ActionTable& t, int index, Q16 v_pref, Q16& vx, Q16& vy) {
+  table_velocity(t, index, v_pref, vx, vy);
+}
+
+// Nobody to value: the action that ends closest to the goal, first on ties
+// (`far` exceeds every squared distance).
+template <class T, class Table>
+int action_closest_to_goal(const Table& t, T px, T py, T gx, T gy, T v_pref, T dt, T far) {
+  T best_d2 = far;
+  int best = 0;
+  for (int a = 0; a < t.count; ++a) {
+    T vx, vy;
+    table_velocity(t, a, v_pref, vx, vy);
+    const T ex = px + vx * dt - gx;
+    const T ey = py + vy * dt - gy;
+    const T d2 = ex * ex + ey * ey;
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = a;
+    }
+  }
+  return best;
+}
+
+// The nearest-N rule's ranking, for every engine's number type: the indices
+// of the max_humans smallest squared distances d2[0..count) (lower index on
+// ties), in observation order. Returns how many (max_humans when count is
+// larger).
+template <class T>
+int nearest_humans(const T* d2, int count, int max_humans, int* chosen) {
+  int n = 0;
+  for (int i = 0; i < count; ++i) {
+    int closer = 0;  // humans ranked before i
+    for (int j = 0; j < count; ++j) {
+      if (d2[j] < d2[i] || (d2[j] == d2[i] && j < i)) ++closer;
+    }
+    if (closer < max_humans) chosen[n++] = i;
+  }
+  return n;
 }
 
 // Fills `out` for an early decision and returns false, or prepares `ctx` and
@@ -91,20 +135,7 @@ bool begin_decision(const Policy& p, const Observation& obs, Decision& out, Deci
   }
   const Q16 dt = p.time_step;
   if (obs.human_count == 0) {
-    // Nobody to value: the action that ends closest to the goal, first on ties.
-    Q16 best_d2 = Q16::from_raw(INT32_MAX);
-    int best = 0;
-    for (int a = 0; a < p.actions.count; ++a) {
-      Q16 vx, vy;
-      action_velocity_q16(p.actions, a, r.v_pref, vx, vy);
-      const Q16 ex = r.px + vx * dt - r.gx;
-      const Q16 ey = r.py + vy * dt - r.gy;
-      const Q16 d2 = ex * ex + ey * ey;
-      if (d2 < best_d2) {
-        best_d2 = d2;
-        best = a;
-      }
-    }
+    const int best = action_closest_to_goal(p.actions, r.px, r.py, r.gx, r.gy, r.v_pref, dt, Q16::from_raw(INT32_MAX));
     out.status = DecisionStatus::kNoHumans;
     out.action = static_cast<std::int16_t>(best);
     action_velocity_q16(p.actions, best, r.v_pref, out.vx, out.vy);
@@ -125,13 +156,7 @@ bool begin_decision(const Policy& p, const Observation& obs, Decision& out, Deci
       const Q16 dy = obs.humans[i].py - r.py;
       d2[i] = dx * dx + dy * dy;
     }
-    for (int i = 0; i < obs.human_count; ++i) {
-      int closer = 0;  // humans ranked before i
-      for (int j = 0; j < obs.human_count; ++j) {
-        if (d2[j] < d2[i] || (d2[j] == d2[i] && j < i)) ++closer;
-      }
-      if (closer < p.max_humans) chosen[n++] = i;
-    }
+    n = nearest_humans(d2, obs.human_count, p.max_humans, chosen);
   }
   ctx.n = n;
   for (int k = 0; k < n; ++k) {
