@@ -281,13 +281,13 @@ int main(int argc, char** argv) {
   codegenc->add_option("--max-humans", cg_max_humans, "humans the kernel values; with more in view it takes the nearest")
       ->check(CLI::Range(1, dsarl::q::kObservationCapacity))
       ->capture_default_str();
-  codegenc->add_option("--calibration-episodes", cg_cal.episodes, "training episodes the float policy runs to record activation ranges")
+  codegenc->add_option("--calibration-episodes", cg_cal.episodes, "fixed point: training episodes the float policy runs to record activation ranges")
       ->check(CLI::Range(1u, 10000u))
       ->capture_default_str();
-  codegenc->add_option("--headroom", cg_cal.headroom, "formats cover this multiple of the largest activation seen")
+  codegenc->add_option("--headroom", cg_cal.headroom, "fixed point: formats cover this multiple of the largest activation seen")
       ->check(CLI::Range(1.0, 16.0))
       ->capture_default_str();
-  codegenc->add_option("--channel-floor", cg_cal.channel_floor, "no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
+  codegenc->add_option("--channel-floor", cg_cal.channel_floor, "fixed point: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   codegenc->add_flag("--no-stack-bound", cg_no_stack_bound,
@@ -297,7 +297,7 @@ int main(int argc, char** argv) {
 
   // compare
   CLI::App* comparec = app.add_subcommand(
-      "compare", "action agreement and value error of the fixed-point engines against the float policy, decision by decision");
+      "compare", "action agreement and value error of the kernels (fixed point, float32) against the float policy, decision by decision");
   std::string cmp_weights, cmp_json, cmp_phase = "test";
   std::vector<std::string> cmp_engines = {"q16", "q8w16"};
   dsarl::codegen::CompareOptions cmp;
