@@ -91,6 +91,24 @@ def main():
                 form = "hoisted workspace" if kernel.endswith("_hoisted") else "compact workspace"
                 name = kernel.replace("_hoisted", "")
                 print(f"| {cpu.upper()} | {name} ({form}) | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |")
+    print("\n### The float32 kernel (`dsarl codegen --precision float`) on the core's FPU\n")
+    print("| core | kernel | humans | instructions per decision | executed MACs / instruction | vs q16 (hoisted workspace) |")
+    print("|---|---|---|---|---|---|")
+    for cpu in ("m4", "m7"):
+        build = getattr(a, cpu)
+        elf = os.path.join(build, "tests", "target", "measure_dsarl_float_h16.elf")
+        if not os.path.isfile(elf):
+            print(f"| {cpu.upper()} | (no image at {elf}) | | | | |")
+            continue
+        out = qemu(MACHINES[cpu], elf)
+        q16 = dict(((h, n) for (kernel, decide, _) in measure(cpu, build, a.inputs) if kernel == "dsarl_q16_h16_hoisted"
+                    for (engine, h), n in decide.items() if engine == "generated"))
+        for line in out.splitlines():
+            f = line.split()
+            if len(f) >= 4 and f[0] == "decide" and f[1] == "float":
+                humans, n = int(f[2]), int(f[3])
+                _, executed = macs(a.inputs, "dsarl_float_h16", humans)
+                print(f"| {cpu.upper()} | dsarl_float_h16 | {humans} | {n / 1e6:.1f} M | {executed / n:.3f} | {n / q16[humans]:.2f}x |")
     print("\n### Layer kinds, 5 humans, one block of 4 actions (M4)\n")
     print("| kernel | layer | rows | MACs | instructions | MACs / instruction |")
     print("|---|---|---|---|---|---|")

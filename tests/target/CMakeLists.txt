@@ -76,6 +76,12 @@ foreach(kernel IN LISTS DSARL_TARGET_BENCH_KERNELS)
   dsarl_target_image(measure_${kernel}_hoisted measure_on_target.cpp ${kernel} ${model} dsarl_kernel_${kernel}_hoisted)
 endforeach()
 
+foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
+  dsarl_target_kernel_model(${kernel} model)
+  dsarl_target_kernel(dsarl_kernel_${kernel} ${kernel})
+  dsarl_target_image(measure_${kernel} measure_float_on_target.cpp ${kernel} ${model})
+endforeach()
+
 # The no-heap check must be able to fail: an image that calls malloc, built
 # only by the test that expects its link to fail.
 add_executable(malloc_probe malloc_probe.cpp)

@@ -24,6 +24,20 @@ foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
     VERBATIM)
   list(APPEND dsarl_target_generated ${dir}/${kernel}.cpp)
 endforeach()
+foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
+  dsarl_target_kernel_model(${kernel} model)
+  string(REGEX MATCH "_h([0-9]+)$" _ ${kernel})
+  set(humans ${CMAKE_MATCH_1})
+  set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
+  set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
+  add_custom_command(
+    OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
+    COMMAND dsarl codegen ${weights} --out ${dir} --precision float --name ${kernel} --max-humans ${humans} --quiet
+    DEPENDS dsarl ${weights}
+    COMMENT "dsarl codegen ${kernel} (target, float)"
+    VERBATIM)
+  list(APPEND dsarl_target_generated ${dir}/${kernel}.cpp)
+endforeach()
 
 # The host build of the test kernels: what the QEMU runs must equal.
 foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)

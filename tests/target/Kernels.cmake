@@ -17,9 +17,11 @@ foreach(model IN LISTS DSARL_TARGET_MODELS)
   endforeach()
 endforeach()
 set(DSARL_TARGET_BENCH_KERNELS dsarl_q16_h16 dsarl_q8w16_h16)
+# The float32 kernel (`dsarl codegen --precision float`): instruction counts only.
+set(DSARL_TARGET_FLOAT_KERNELS dsarl_float_h16)
 
 # dsarl_target_kernel_model(<kernel> <out var>): the model of a kernel name.
 function(dsarl_target_kernel_model kernel out)
-  string(REGEX REPLACE "_q.*$" "" m ${kernel})
+  string(REGEX REPLACE "_(q16|q8w16|float)_h.*$" "" m ${kernel})
   set(${out} ${m} PARENT_SCOPE)
 endfunction()

@@ -22,6 +22,16 @@ function(dsarl_qemu_tests prefix machine image_dir cross_build_dir)
               -P ${DSARL_QEMU_SCRIPTS}/run_qemu_compare.cmake)
     set_tests_properties(target_${prefix}_${kernel}_same_as_host PROPERTIES TIMEOUT 900)
   endforeach()
+  # The float32 kernel runs on the core's FPU and values both benchmark
+  # observations (its instruction counts: bench/mcu/mcu_report.py).
+  foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
+    add_test(NAME target_${prefix}_${kernel}_decides
+      COMMAND ${DSARL_QEMU} -M ${machine} -nographic -monitor none -serial none
+              -semihosting-config enable=on,target=native -icount shift=0 -kernel ${image_dir}/measure_${kernel}.elf)
+    # "end" follows only two valued decisions (status 0); the image exits 1 before it otherwise.
+    set_tests_properties(target_${prefix}_${kernel}_decides PROPERTIES TIMEOUT 600
+      PASS_REGULAR_EXPRESSION "decide float 5 [0-9]+ 0 [0-9]+.*decide float 16 [0-9]+ 0 [0-9]+.*end")
+  endforeach()
   add_test(NAME target_${prefix}_malloc_fails_to_link
     COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${cross_build_dir} -P ${DSARL_QEMU_SCRIPTS}/expect_no_heap_link_error.cmake)
 endfunction()

@@ -96,6 +96,16 @@ inline void dense_block(const float* xr, const float* wt, int out, int o0, int c
   for (int j = 0; j < kBlock; ++j) yr[o0 + j] = relu && acc[j] < 0.0f ? 0.0f : acc[j];
 }
 
+// Outputs per pass: as many sums as the core holds in registers (32 on x86's
+// 16 AVX registers; 16 on a Cortex-M's 32 single-precision registers, where
+// 32 spills: 197 M against 126 M instructions per decision on the M4).
+// The result does not depend on it: each output's sum is the same sequence.
+#if defined(__ARM_ARCH)
+inline constexpr int kWideBlock = 16;
+#else
+inline constexpr int kWideBlock = 32;
+#endif
+
 inline void dense_rows(const float* x, int x_stride, int rows, const DenseLayer& L, int col0, int cols, const float* init,
                        int init_stride, float* y, int y_stride) {
   const int out = L.out;
@@ -106,7 +116,7 @@ inline void dense_rows(const float* x, int x_stride, int rows, const DenseLayer&
     const float* ir = init + r * init_stride;
     float* yr = y + r * y_stride;
     int o = 0;
-    for (; o + 32 <= out; o += 32) dense_block<32>(xr, wt, out, o, cols, ir, relu, yr);
+    for (; o + kWideBlock <= out; o += kWideBlock) dense_block<kWideBlock>(xr, wt, out, o, cols, ir, relu, yr);
     for (; o + 8 <= out; o += 8) dense_block<8>(xr, wt, out, o, cols, ir, relu, yr);
     for (; o < out; ++o) dense_block<1>(xr, wt, out, o, cols, ir, relu, yr);
   }
