@@ -3,6 +3,7 @@
 // the early decisions and bad input, and the report's RAM figure.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -13,6 +14,8 @@
 #include "dsarl/codegen/float_kernel.hpp"
 #include "dsarl/codegen/recorded_observations.hpp"
 #include "dsarl/model/random_init.hpp"
+#include "dsarl/model/value_policy.hpp"
+#include "dsarl/sim/world.hpp"
 #include "dsarl_invisible_float.hpp"
 
 namespace dsarl {
@@ -187,6 +190,53 @@ TEST(FloatKernel, UnsupportedArchitecturesAndNonFiniteWeightsAreNamed) {
                                               sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 3);
   EXPECT_THROW(codegen::float_tables(ok, 0), codegen::CodegenError);
   EXPECT_THROW(codegen::float_tables(ok, q::kObservationCapacity + 1), codegen::CodegenError);
+}
+
+// The float engine against the host float policy, decision by decision:
+// same action, and every action's value within float rounding of the
+// policy's (reward estimate included; these scenes have no threshold case).
+void expect_follows_float_policy(const model::Model& m, int observations) {
+  auto engine = codegen::make_float_engine(codegen::float_tables(m, 10));
+  sim::CrowdWorld world(m.env);
+  model::ValuePolicy policy(m, std::make_shared<model::FloatValueFunction>(m));
+  policy.set_lookahead(model::LookaheadMode::kConstantVelocity);
+  int seen = 0;
+  for (std::uint32_t c = 0; seen < observations; ++c) {
+    world.reset(sim::Phase::kTest, c);
+    for (int t = 0; t < 40 && seen < observations; ++t) {
+      const sim::Vec2d v = policy.act(world);
+      const std::vector<float>& fv = policy.action_values();
+      if (!fv.empty()) {
+        ++seen;
+        q::Observation o{};
+        ASSERT_TRUE(codegen::to_observation(world.robot(), world.observation(), o, nullptr));
+        q::Decision d{};
+        engine->decide(o, d);
+        ASSERT_EQ(d.status, q::DecisionStatus::kOk);
+        ASSERT_EQ(d.value_count, m.actions.count());
+        EXPECT_EQ(d.action, policy.last_action()) << "case " << c << " step " << t;
+        for (int k = 0; k < d.value_count; ++k) {
+          EXPECT_NEAR(std::ldexp(d.values[k], -q::kValueFracBits), fv[static_cast<std::size_t>(k)], 1e-4)
+              << "case " << c << " step " << t << " action " << k;
+        }
+      }
+      if (world.step(v).done) break;
+    }
+  }
+}
+
+// CrowdNav's plain SARL (no local map, 81 actions with the stop action first),
+// as `dsarl import-crowdnav --policy sarl` produces, and SARL without the
+// global state in the attention input.
+TEST(FloatKernel, PlainSarlWithStopActionAndNoGlobalStateFollowTheFloatPolicy) {
+  model::Model m = model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
+                                       sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
+  ASSERT_EQ(m.arch.input_dim(), 13);
+  expect_follows_float_policy(m, 30);
+  model::Architecture no_global = model::default_architecture(model::PolicyKind::kSarl, true);
+  no_global.with_global_state = false;
+  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 12);
+  expect_follows_float_policy(m, 30);
 }
 
 // The generated text: float literals that read back as the same floats.
