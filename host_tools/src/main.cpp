@@ -150,10 +150,10 @@ void print_progress(const char* what, std::uint32_t done, std::uint32_t total, b
   if (done == total) std::fprintf(stderr, "\n");
 }
 
-// A fixed-point engine over `weights`, quantized in memory exactly as
-// `dsarl codegen` would (same calibration), running the hoisted engine that
-// generated code runs.
-std::shared_ptr<dsarl::codegen::DecisionEngine> fixed_engine(const dsarl::model::Model& m, const std::string& precision,
+// The engine a generated kernel of `precision` runs, over in-memory tables:
+// q16/q8w16 quantized exactly as `dsarl codegen` would (same calibration),
+// running the hoisted engine; float32 the float engine on the tensors.
+std::shared_ptr<dsarl::codegen::DecisionEngine> kernel_engine(const dsarl::model::Model& m, const std::string& precision,
                                                             const dsarl::codegen::CalibrationOptions& cal, int max_humans,
                                                             bool quiet) {
   if (precision == "float32") {  // the float kernel: no calibration
@@ -447,7 +447,7 @@ int main(int argc, char** argv) {
           throw std::invalid_argument("--engine " + eval_engine + ": the kernel looks ahead with constant velocity only");
         }
         const dsarl::model::Model m = dsarl::model::load_model(eo.policy);
-        auto engine = fixed_engine(m, eval_engine, eval_cal, eval_max_humans, eval_quiet);
+        auto engine = kernel_engine(m, eval_engine, eval_cal, eval_max_humans, eval_quiet);
         const std::string name = std::string(dsarl::model::to_string(m.arch.kind));
         eo.policy_factory = [engine, name]() -> std::unique_ptr<dsarl::sim::RobotPolicy> {
           return std::make_unique<dsarl::codegen::FixedRobotPolicy>(name, std::make_unique<SharedEngine>(engine));
@@ -603,7 +603,7 @@ int main(int argc, char** argv) {
       const dsarl::model::Model m = dsarl::model::load_model(cmp_weights);
       std::vector<std::pair<std::string, std::shared_ptr<dsarl::codegen::DecisionEngine>>> engines;
       for (const std::string& e : cmp_engines) {
-        engines.emplace_back(e, fixed_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
+        engines.emplace_back(e, kernel_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
       }
       const auto results = dsarl::codegen::compare_engines(
           m, engines, cmp, [&](std::uint32_t d, std::uint32_t t) { print_progress("compare", d, t, cmp_quiet); });
