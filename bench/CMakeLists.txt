@@ -17,6 +17,7 @@ target_link_libraries(dsarl_bench_decide PRIVATE dsarl_codegen dsarl_bench_kerne
   benchmark::benchmark)
 target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_BENCH_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json")
 if(Torch_FOUND)
+  target_sources(dsarl_bench_decide PRIVATE torch_bench_main.cpp)
   target_link_libraries(dsarl_bench_decide PRIVATE dsarl_trainer)
   target_compile_definitions(dsarl_bench_decide PRIVATE DSARL_HAVE_TORCH=1)
 endif()
@@ -25,7 +26,7 @@ add_test(NAME bench_decide_smoke COMMAND dsarl_bench_decide --benchmark_min_time
 
 if(Torch_FOUND)
   # Training throughput: seconds per IL epoch and per RL episode.
-  add_executable(dsarl_bench_train train_bench.cpp)
+  add_executable(dsarl_bench_train train_bench.cpp torch_bench_main.cpp)
   target_link_libraries(dsarl_bench_train PRIVATE dsarl_trainer benchmark::benchmark)
   dsarl_warnings(dsarl_bench_train)
 endif()

@@ -128,4 +128,6 @@ BENCHMARK(BM_Network_Libtorch80x5)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+#ifndef DSARL_HAVE_TORCH
+BENCHMARK_MAIN();  // with libtorch: torch_bench_main.cpp
+#endif

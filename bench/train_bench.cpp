@@ -55,4 +55,4 @@ BENCHMARK(BM_RlEpisode)->Arg(static_cast<int>(dsarl::model::PolicyKind::kSarl))-
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// main(): torch_bench_main.cpp

@@ -27,7 +27,7 @@ dsarl_warnings(dsarl)
 
 if(Torch_FOUND)
   add_library(dsarl_trainer src/trainer/torch_value_net.cpp src/trainer/trainer.cpp
-    src/model/crowdnav_import.cpp)
+    src/trainer/openblas_core.cpp src/model/crowdnav_import.cpp)
   target_link_libraries(dsarl_trainer PUBLIC dsarl_tools ${TORCH_LIBRARIES})
   dsarl_warnings(dsarl_trainer)
   target_link_libraries(dsarl PRIVATE dsarl_trainer)

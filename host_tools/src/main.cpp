@@ -32,6 +32,7 @@
 #include "program_exit.hpp"
 #ifdef DSARL_HAVE_TORCH
 #include "dsarl/model/crowdnav_import.hpp"
+#include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/trainer.hpp"
 #endif
 
@@ -184,18 +185,30 @@ class SharedEngine final : public dsarl::codegen::DecisionEngine {
 // randomisation: OpenBLAS's kernels sum in an order that depends on where
 // their stack buffers land. `dsarl train` therefore re-executes itself once
 // with ASLR off for its own process (Linux personality, like `setarch -R`).
-void reexec_without_aslr(int argc, char** argv) {
-  if (argc < 2 || std::string(argv[1]) != "train" || std::getenv("DSARL_KEEP_ASLR") != nullptr) return;
-  const int current = personality(0xffffffff);
-  if (current == -1 || (current & ADDR_NO_RANDOMIZE) != 0) return;
-  if (personality(static_cast<unsigned long>(current | ADDR_NO_RANDOMIZE)) == -1) return;
+// The same exec carries OPENBLAS_CORETYPE when OpenBLAS mistook the CPU
+// (openblas_core.hpp), for every command: eval and compare run libtorch too.
+void reexec_for_training(int argc, char** argv) {
+  bool exec = false;
+#ifdef DSARL_HAVE_TORCH
+  exec = dsarl::trainer::choose_openblas_core_for_this_cpu();
+#endif
+  bool aslr_off = false;
+  if (argc >= 2 && std::string(argv[1]) == "train" && std::getenv("DSARL_KEEP_ASLR") == nullptr) {
+    const int current = personality(0xffffffff);
+    if (current != -1 && (current & ADDR_NO_RANDOMIZE) == 0 &&
+        personality(static_cast<unsigned long>(current | ADDR_NO_RANDOMIZE)) != -1) {
+      aslr_off = true;
+    }
+  }
+  if (!exec && !aslr_off) return;
   execv("/proc/self/exe", argv);
-  // Exec failed: carry on, reproducible only up to rounding.
-  std::fprintf(stderr, "dsarl: note: could not disable ASLR; training is reproducible only up to float rounding\n");
+  // Exec failed: carry on, reproducible only up to rounding (and maybe slower).
+  std::fprintf(stderr, "dsarl: note: could not re-execute%s; training is reproducible only up to float rounding\n",
+               aslr_off ? " without ASLR" : " with OPENBLAS_CORETYPE");
 }
 
 int main(int argc, char** argv) {
-  reexec_without_aslr(argc, argv);
+  reexec_for_training(argc, argv);
   CLI::App app{"dsarl: DSARL crowd navigation, from the crowd world to microcontroller kernels"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("dsarl ") + "0.1.0");
@@ -371,13 +384,25 @@ int main(int argc, char** argv) {
   trainc->add_flag("--no-local-map", train_no_map, "SARL without the human-human local map (CrowdNav's plain SARL)");
   trainc->add_option("--checkpoint", train_checkpoint, "checkpoint file (default: OUT.ckpt)");
   trainc->add_flag("--resume", train_resume, "continue from the checkpoint");
-  trainc->add_option("--threads", train_threads, "libtorch threads")->check(CLI::Range(1, 64))->capture_default_str();
+  trainc->add_option("--threads", train_threads, "libtorch threads (1 is fastest at these matrix sizes on a 2-core machine)")->check(CLI::Range(1, 64))->capture_default_str();
   trainc->add_option("--max-minutes", train_max_minutes, "stop with a checkpoint at the first IL epoch or RL episode boundary after this long (0: no limit)")
       ->check(CLI::Range(0.0, 1e6));
   trainc->add_flag("--quiet", train_quiet, "no progress line");
   int train_stop_at = 0;
   trainc->add_option("--stop-at-episode", train_stop_at, "stop with a checkpoint once this many RL episodes are done (0: run to the end)")
       ->check(CLI::Range(0, 100000000));
+
+  // slim-checkpoint
+  CLI::App* slimc = app.add_subcommand(
+      "slim-checkpoint", "copy a training checkpoint without its replay memory (small enough to commit; --resume rebuilds the memory)");
+  std::string slim_in, slim_out;
+  slimc->add_option("CHECKPOINT", slim_in, "checkpoint written by dsarl train (OUT.ckpt or --checkpoint)")->required();
+  slimc->add_option("--out", slim_out, "slim checkpoint to write")->required();
+  slimc->footer(
+      "Resume with the run's own options: dsarl train ... --checkpoint SLIM --resume. A checkpoint from the "
+      "imitation stage resumes bit-identically (the demonstrations are collected again); one from RL refills the "
+      "memory to its saved size with episodes of the checkpointed policy at the current epsilon, so the run goes on "
+      "close to, not identical with, the uninterrupted one.");
 
   // import-crowdnav
   CLI::App* importc = app.add_subcommand(
@@ -539,6 +564,17 @@ int main(int argc, char** argv) {
       return 0;
 #else
       std::fprintf(stderr, "dsarl: error: train: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");
+      return kExitUsage;
+#endif
+    }
+    if (slimc->parsed()) {
+#ifdef DSARL_HAVE_TORCH
+      const dsarl::trainer::SlimCheckpoint r = dsarl::trainer::slim_checkpoint(slim_in, slim_out);
+      std::printf("wrote %s: %lld bytes instead of %lld (replay memory of %lld transitions dropped; RL episode %d)\n",
+                  slim_out.c_str(), r.bytes_out, r.bytes_in, r.memory_size, r.rl_episode);
+      return 0;
+#else
+      std::fprintf(stderr, "dsarl: error: slim-checkpoint: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");
       return kExitUsage;
 #endif
     }

@@ -220,6 +220,97 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
   EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
 }
 
+// OpenBLAS 0.3.21 takes some CPUs it does not know for a Prescott and runs
+// SSE3 kernels (~3x slower here); dsarl re-executes itself with the kernels
+// the CPU's flags allow, unless the user chose OPENBLAS_CORETYPE.
+TEST(CliTrain, RunsTheOpenBlasKernelsThisCpuHas) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny_blas.json") << R"({"il_episodes": 2, "il_epochs": 1, "rl_episodes": 0, "val_cases": 0})";
+  const std::string args = "train --policy sarl --quiet --schedule " + (dir / "tiny_blas.json").string() + " --out " +
+                           (dir / "blas.json").string();
+  auto core_of = [](const CliRun& r) {
+    const std::string key = "[train] OpenBLAS core: ";
+    const auto at = r.output.find(key);
+    if (at == std::string::npos) return std::string("?");
+    return r.output.substr(at + key.size(), r.output.find(',', at) - at - key.size());
+  };
+  CliRun r = run(args);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string core = core_of(r);
+  ASSERT_NE(core, "?") << r.output;
+  if (core == "(none)") {
+    GTEST_SKIP() << "libtorch runs without OpenBLAS here";
+  }
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+    EXPECT_NE(core, "Prescott") << r.output;
+  }
+  std::ifstream in(dir / "blas.json");
+  const auto notes = nlohmann::json::parse(nlohmann::json::parse(in)["provenance"]["notes"].get<std::string>());
+  EXPECT_EQ(notes["openblas_core"], core);
+  r = run_program(std::string("OPENBLAS_CORETYPE=Prescott ") + DSARL_CLI, args);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(core_of(r), "Prescott") << r.output;
+}
+
+// A checkpoint without its replay memory (dsarl slim-checkpoint), the way a
+// run crosses sessions: taken during imitation it resumes bit-identically
+// (the demonstrations are collected again); taken during RL the memory is
+// refilled from the checkpointed policy and the run finishes a loadable model.
+TEST(CliTrain, SlimCheckpointsResume) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny_slim.json")
+      << R"({"il_episodes": 20, "il_epochs": 30, "rl_episodes": 4, "train_batches": 3, "batch_size": 50,)"
+      << R"( "val_cases": 0, "target_update_interval": 2, "checkpoint_interval": 2, "capacity": 300})";
+  // One human and 30 epochs: a policy that reaches its goal, so the refill has episodes to store.
+  const std::string common =
+      "train --policy dsarl --seed 8 --humans 1 --quiet --schedule " + (dir / "tiny_slim.json").string();
+  CliRun r = run(common + " --out " + (dir / "slim_whole.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+
+  // Imitation: stopped after the demonstrations and one epoch.
+  const std::string il = common + " --out " + (dir / "slim_il.json").string();
+  ASSERT_EQ(run(il + " --max-minutes 1e-9").code, 0);
+  r = run(il + " --resume --max-minutes 1e-9");
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_NE(r.output.find("(IL epoch 1 of 30 done"), std::string::npos) << r.output;
+  const auto full = dir / "slim_il.json.ckpt", slim = dir / "slim_il.slim.ckpt";
+  r = run("slim-checkpoint " + full.string() + " --out " + slim.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("replay memory of "), std::string::npos) << r.output;
+  EXPECT_LT(std::filesystem::file_size(slim), std::filesystem::file_size(full));
+  std::filesystem::remove(full);  // nothing left but the slim one
+  r = run(il + " --checkpoint " + slim.string() + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("saved without its replay memory"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("demonstrations collected again"), std::string::npos) << r.output;
+  {
+    std::ifstream a(dir / "slim_whole.json"), b(dir / "slim_il.json");
+    EXPECT_EQ(nlohmann::json::parse(a)["tensors"], nlohmann::json::parse(b)["tensors"]);
+  }
+
+  // RL: stopped at episode 2, slimmed, resumed to the end.
+  const std::string rl = common + " --out " + (dir / "slim_rl.json").string();
+  ASSERT_EQ(run(rl + " --stop-at-episode 2").code, 0);
+  const auto rl_slim = dir / "slim_rl.slim.ckpt";
+  ASSERT_EQ(run("slim-checkpoint " + (dir / "slim_rl.json.ckpt").string() + " --out " + rl_slim.string()).code, 0);
+  r = run(rl + " --checkpoint " + rl_slim.string() + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("RL episode 2"), std::string::npos) << r.output;
+  // The memory (capacity 300, full when saved) is full again.
+  EXPECT_NE(r.output.find("replay memory refilled: 300 transitions (300 saved)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("finished"), std::string::npos) << r.output;
+  r = run("eval --quiet --cases 2 --policy " + (dir / "slim_rl.json").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+
+  // Bad inputs name what to fix.
+  expect_usage_error("slim-checkpoint " + (dir / "tiny_slim.json").string() + " --out " + (dir / "x.ckpt").string(),
+                     "not a training checkpoint");
+  expect_usage_error("slim-checkpoint " + (dir / "none.ckpt").string() + " --out " + (dir / "x.ckpt").string(),
+                     "no such checkpoint");
+  expect_usage_error("slim-checkpoint " + rl_slim.string() + " --out " + rl_slim.string(), "must differ");
+}
+
 // An imitation phase stopped at epoch boundaries by --max-minutes and resumed
 // in new processes continues where it stopped: the same per-epoch losses and
 // weights as the uninterrupted run. (A resume that restarted IL would repeat

@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -17,6 +18,7 @@
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/progress.hpp"
+#include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/torch_value_net.hpp"
 
 namespace dsarl::trainer {
@@ -210,6 +212,7 @@ class Trainer {
   TrainResult run() {
     start_ = std::chrono::steady_clock::now();
     if (o_.resume) load_checkpoint();
+    if (rebuild_memory_) rebuild_memory();
     TrainResult result;
     if (!il_done_) {
       if (!imitation()) return stopped(result);
@@ -252,6 +255,7 @@ class Trainer {
                   {"il_losses", il_losses_},
                   {"validation", history_},
                   {"rl_episodes_done", rl_episode_},
+                  {"openblas_core", openblas_core_name()},
                   {"finished", r.finished}};
     model_.provenance.notes = notes.dump();
     r.model = model_;
@@ -432,19 +436,77 @@ class Trainer {
     return j;
   }
 
+  // TD(0) targets from the target network: r_i + gamma_bar * V'(s_{i+1}); the last is r_i.
+  void store_td_targets(const Episode& ep) {
+    const std::size_t row_block = static_cast<std::size_t>(train_humans_) * model_.arch.input_dim();
+    const std::size_t steps = ep.rewards.size();
+    std::vector<float> next_v(steps, 0.0f);
+    if (steps > 1) {
+      target_value_->values(ep.rows.data() + row_block, static_cast<int>(steps - 1), train_humans_, next_v.data());
+    }
+    for (std::size_t i = 0; i < steps; ++i) {
+      const double value = i + 1 == steps ? ep.rewards[i] : ep.rewards[i] + discount() * next_v[i];
+      memory_->push(ep.rows.data() + i * row_block, static_cast<float>(value));
+    }
+  }
+
+  double epsilon_at(int episode) const {
+    return episode < s_.epsilon_decay
+               ? s_.epsilon_start + (s_.epsilon_end - s_.epsilon_start) / s_.epsilon_decay * episode
+               : s_.epsilon_end;
+  }
+
+  // A checkpoint saved without its replay memory (slim_checkpoint) is resumed
+  // by rebuilding the memory before anything trains. In imitation the memory
+  // is the demonstrations, which are deterministic: collecting them again
+  // makes the resumed run bit-identical to the uninterrupted one. In RL the
+  // lost transitions came from earlier policies, which are gone: the memory
+  // is refilled to its saved size with episodes of the checkpointed policy at
+  // the current epsilon (train cases after all the schedule's, so no training
+  // case repeats), TD targets from the checkpointed target network. From
+  // there the run is a close relative of the uninterrupted one, not a copy.
+  void rebuild_memory() {
+    if (!il_demos_done_) return;  // nothing was in it
+    if (!il_done_) {
+      il_demos_done_ = false;
+      il_stored_ = 0;
+      collect_demonstrations();
+      std::fprintf(stderr, "[train] replay memory rebuilt: the %d demonstrations collected again (%lld samples)\n",
+                   il_stored_, static_cast<long long>(memory_->size()));
+      return;
+    }
+    acting_->sync(net_);
+    target_value_->sync(target_);
+    model::ValuePolicy policy(model_, acting_);
+    policy.set_exploration(true, epsilon_at(rl_episode_));
+    const int64_t want = std::min<int64_t>(memory_target_, s_.capacity);
+    tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " refill memory", static_cast<unsigned>(want), o_.progress);
+    // An episode that ends in success or collision stores one transition per
+    // step (~45 in CrowdNav's world); timeouts store nothing. Budgeting 20 per
+    // episode leaves room for half of them to time out; a policy that times
+    // out more stops the refill with a smaller memory rather than running on.
+    const int64_t max_episodes = want / 20 + 5;
+    int episodes = 0;
+    for (; memory_->size() < want && episodes < max_episodes; ++episodes) {
+      const std::uint32_t index = static_cast<std::uint32_t>(s_.il_episodes + s_.rl_episodes + episodes);
+      const Episode ep = run_episode(policy, sim::Phase::kTrain, index, true, &policy);
+      if (ep.outcome != sim::EpisodeOutcome::kTimeout) store_td_targets(ep);
+      progress.update(static_cast<unsigned>(std::min<int64_t>(memory_->size(), want)), "episodes " + std::to_string(episodes + 1));
+    }
+    progress.finish();
+    std::fprintf(stderr, "[train] replay memory refilled: %lld transitions (%lld saved) from %d episodes of the checkpointed policy (eps %.3f)\n",
+                 static_cast<long long>(memory_->size()), static_cast<long long>(want), episodes, epsilon_at(rl_episode_));
+  }
+
   bool reinforcement() {
     model::ValuePolicy policy(model_, acting_);
-    const int dim = model_.arch.input_dim();
-    const std::size_t row_block = static_cast<std::size_t>(train_humans_) * dim;
     tools::ProgressLine progress("train " + std::string(model::to_string(o_.policy)) + " RL", static_cast<unsigned>(s_.rl_episodes), o_.progress);
     progress.set_already_done(static_cast<unsigned>(rl_episode_));  // resumed: rate over this run's episodes
     acting_->sync(net_);
     target_value_->sync(target_);
     while (rl_episode_ < s_.rl_episodes) {
       if (out_of_time() || (o_.stop_at_rl_episode > 0 && rl_episode_ >= o_.stop_at_rl_episode)) return false;
-      const double eps = rl_episode_ < s_.epsilon_decay
-                             ? s_.epsilon_start + (s_.epsilon_end - s_.epsilon_start) / s_.epsilon_decay * rl_episode_
-                             : s_.epsilon_end;
+      const double eps = epsilon_at(rl_episode_);
       if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) history_.push_back(validate_now());
       policy.set_exploration(true, eps);
       const double episode_start = elapsed();
@@ -453,18 +515,7 @@ class Trainer {
                                      static_cast<std::uint32_t>(s_.il_episodes + rl_episode_), true, &policy);
       recent_.push_back(ep.outcome == sim::EpisodeOutcome::kSuccess ? 1 : 0);
       if (recent_.size() > 100) recent_.erase(recent_.begin());
-      if (ep.outcome != sim::EpisodeOutcome::kTimeout) {
-        // TD(0) targets from the target network: r_i + gamma_bar * V'(s_{i+1}); the last is r_i.
-        const std::size_t steps = ep.rewards.size();
-        std::vector<float> next_v(steps, 0.0f);
-        if (steps > 1) {
-          target_value_->values(ep.rows.data() + row_block, static_cast<int>(steps - 1), train_humans_, next_v.data());
-        }
-        for (std::size_t i = 0; i < steps; ++i) {
-          const double value = i + 1 == steps ? ep.rewards[i] : ep.rewards[i] + discount() * next_v[i];
-          memory_->push(ep.rows.data() + i * row_block, static_cast<float>(value));
-        }
-      }
+      if (ep.outcome != sim::EpisodeOutcome::kTimeout) store_td_targets(ep);
       const double loss = optimize_batches(s_.train_batches, s_.rl_learning_rate);
       acting_->sync(net_);
       ++rl_episode_;
@@ -554,14 +605,23 @@ class Trainer {
     auto& bufs = sgd_.buffers();
     for (std::size_t i = 0; i < bufs.size(); ++i) bufs[i].copy_(read("momentum." + std::to_string(i)));
     const int64_t size = meta.at("memory_size").get<int64_t>();
-    const torch::Tensor states = read("memory.states");
-    const torch::Tensor values = read("memory.values");
-    if (states.size(0) != size || values.size(0) != size) {
-      throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (memory size)");
+    if (size < 0 || size > s_.capacity) {
+      throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (memory size " + std::to_string(size) + ")");
     }
-    memory_->mutable_states().slice(0, 0, size).copy_(states);
-    memory_->mutable_values().slice(0, 0, size).copy_(values);
-    memory_->restore(size, meta.at("memory_head").get<int64_t>());
+    if (meta.value("memory_saved", true)) {
+      const torch::Tensor states = read("memory.states");
+      const torch::Tensor values = read("memory.values");
+      if (states.size(0) != size || values.size(0) != size) {
+        throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (memory size)");
+      }
+      memory_->mutable_states().slice(0, 0, size).copy_(states);
+      memory_->mutable_values().slice(0, 0, size).copy_(values);
+      memory_->restore(size, meta.at("memory_head").get<int64_t>());
+    } else {
+      memory_->restore(0, 0);
+      memory_target_ = size;
+      rebuild_memory_ = true;
+    }
     il_done_ = meta.at("il_done").get<bool>();
     // Checkpoints from before IL was resumable have no IL keys: IL is then done or redone.
     il_demos_done_ = meta.value("il_demos_done", il_done_);
@@ -589,6 +649,10 @@ class Trainer {
     if (!il_demos_done_) {  // an old checkpoint without the IL state: IL is redone from scratch
       memory_->restore(0, 0);
     }
+    if (rebuild_memory_) {
+      std::fprintf(stderr, "[train] %s was saved without its replay memory (%lld transitions): rebuilding it\n",
+                   checkpoint_.c_str(), static_cast<long long>(memory_target_));
+    }
   }
 
   TrainOptions o_;
@@ -608,6 +672,8 @@ class Trainer {
   int il_stored_ = 0;           // demonstrations stored (non-timeout episodes)
   std::vector<double> il_losses_;  // mean loss of each IL epoch done
   int rl_episode_ = 0;
+  bool rebuild_memory_ = false;  // resumed from a checkpoint without the memory
+  int64_t memory_target_ = 0;    // the memory size that checkpoint recorded
   double wall_before_ = 0.0;
   double il_epoch_seconds_ = 0.0;
   double rl_time_ = 0.0;
@@ -629,6 +695,54 @@ void set_blas_threads(int n) {
 }
 }  // namespace
 
+SlimCheckpoint slim_checkpoint(const std::string& in_path, const std::string& out_path) {
+  if (!std::filesystem::exists(in_path)) throw ConfigError(in_path + ": no such checkpoint");
+  if (std::filesystem::absolute(in_path) == std::filesystem::absolute(out_path)) {
+    throw ConfigError("--out: must differ from the input checkpoint");
+  }
+  torch::serialize::InputArchive in;
+  try {
+    in.load_from(in_path);
+  } catch (const c10::Error&) {
+    throw ConfigError(in_path + ": not a training checkpoint (not a torch archive)");
+  }
+  const std::vector<std::string> keys = in.keys();
+  if (std::find(keys.begin(), keys.end(), "meta") == keys.end()) {
+    throw ConfigError(in_path + ": not a training checkpoint (no meta record)");
+  }
+  auto read = [&](const std::string& key) {
+    torch::Tensor t;
+    in.read(key, t);
+    return t;
+  };
+  json meta;
+  try {
+    meta = json::parse(tensor_string(read("meta")));
+  } catch (const json::exception& e) {
+    throw ConfigError(in_path + ": meta record is not JSON (" + e.what() + ")");
+  }
+  if (!meta.is_object() || !meta.contains("memory_size") || !meta.contains("options")) {
+    throw ConfigError(in_path + ": not a training checkpoint (meta lacks memory_size/options)");
+  }
+  SlimCheckpoint r;
+  r.memory_size = meta.at("memory_size").get<long long>();
+  r.rl_episode = meta.value("rl_episode", 0);
+  torch::serialize::OutputArchive out;
+  for (const std::string& key : keys) {
+    if (key == "meta" || key.rfind("memory.", 0) == 0) continue;
+    out.write(key, read(key));
+  }
+  meta["memory_saved"] = false;
+  meta["memory_head"] = 0;
+  out.write("meta", string_tensor(meta.dump()));
+  const std::string tmp = out_path + ".tmp";
+  out.save_to(tmp);
+  std::filesystem::rename(tmp, out_path);
+  r.bytes_in = static_cast<long long>(std::filesystem::file_size(in_path));
+  r.bytes_out = static_cast<long long>(std::filesystem::file_size(out_path));
+  return r;
+}
+
 TrainResult train(const TrainOptions& options) {
   sim::validate(options.env);
   if (!options.actions.valid()) throw ConfigError("actions: speed_samples must be in [1, 16], rotation_samples in [1, 64]");
@@ -638,6 +752,9 @@ TrainResult train(const TrainOptions& options) {
   set_blas_threads(options.threads);
   torch::manual_seed(options.seed);
   at::globalContext().setUserEnabledMkldnn(false);
+  // The kernels decide the speed and the rounding (so the weights bit for bit).
+  std::fprintf(stderr, "[train] OpenBLAS core: %s, %d thread%s\n", *openblas_core_name() ? openblas_core_name() : "(none)",
+               options.threads, options.threads == 1 ? "" : "s");
   Trainer t(options);
   return t.run();
 }

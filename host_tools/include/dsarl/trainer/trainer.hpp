@@ -78,4 +78,17 @@ struct TrainResult {
 // Throws sim::ConfigError on a bad configuration.
 TrainResult train(const TrainOptions& options);
 
+// A copy of a training checkpoint without its replay memory: megabytes
+// instead of up to ~120 MB (100k transitions x 5 humans x 61 floats), small
+// enough to keep in the repository when a run spans sessions. Training
+// resumes from it with --resume, which first rebuilds the memory (exactly for
+// a checkpoint taken during imitation, from the checkpointed policy during RL;
+// see the trainer). Throws sim::ConfigError naming the file on a bad input.
+struct SlimCheckpoint {
+  long long memory_size = 0;  // transitions dropped
+  int rl_episode = 0;
+  long long bytes_in = 0, bytes_out = 0;
+};
+SlimCheckpoint slim_checkpoint(const std::string& in_path, const std::string& out_path);
+
 }  // namespace dsarl::trainer
