@@ -19,6 +19,7 @@
 #include "dsarl/runtime/qnet_hoisted.hpp"
 #include "dsarl/runtime/qnet_reference.hpp"
 #include "dsarl/sim/episode.hpp"
+#include "scene.hpp"
 #include "dsarl_invisible_q16.hpp"
 #include "dsarl_invisible_q8w16.hpp"
 #include "sarl_invisible_q16.hpp"
@@ -148,17 +149,7 @@ TEST(InMemoryEngine, RareStatesDoNotSaturateTheValueHead) {
 
 // ---------------------------------------------------------------- edge cases
 
-q::Observation scene(int humans) {
-  q::Observation o{};
-  o.robot = {Q16::from_double(0.0), Q16::from_double(-4.0), Q16(0), Q16(0), Q16::from_double(0.3),
-             Q16::from_double(0.0), Q16::from_double(4.0), Q16(1), Q16(0)};
-  o.human_count = humans;
-  for (int i = 0; i < humans; ++i) {
-    o.humans[i] = {Q16::from_double(-2.0 + 0.9 * i), Q16::from_double(0.5 * (i % 3)), Q16::from_double(0.3),
-                   Q16::from_double(-0.2), Q16::from_double(0.3)};
-  }
-  return o;
-}
+using test::scene;
 
 TEST(FixedDecision, NoHumansTakesTheActionEndingClosestToTheGoal) {
   q::Decision d{};

@@ -16,6 +16,7 @@
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/sim/world.hpp"
+#include "scene.hpp"
 #include "dsarl_invisible_float.hpp"
 
 namespace dsarl {
@@ -78,17 +79,7 @@ TEST(FloatKernel, WorkspaceBytesAreTheReportsFigure) {
   EXPECT_EQ(static_cast<std::int64_t>(gen::workspace_bytes()), codegen::footprint(*dsarl_tables()).workspace_bytes);
 }
 
-q::Observation scene(int humans) {
-  q::Observation o{};
-  o.robot = {Q16::from_double(0.0), Q16::from_double(-4.0), Q16(0), Q16(0), Q16::from_double(0.3),
-             Q16::from_double(0.0), Q16::from_double(4.0), Q16(1), Q16(0)};
-  o.human_count = humans;
-  for (int i = 0; i < humans; ++i) {
-    o.humans[i] = {Q16::from_double(-2.0 + 0.9 * i), Q16::from_double(0.5 * (i % 3)), Q16::from_double(0.3),
-                   Q16::from_double(-0.2), Q16::from_double(0.3)};
-  }
-  return o;
-}
+using test::scene;
 
 TEST(FloatKernel, NoHumansTakesTheActionEndingClosestToTheGoal) {
   q::Decision d{};
