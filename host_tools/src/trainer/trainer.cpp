@@ -175,6 +175,14 @@ torch::Tensor string_tensor(const std::string& s) {
   return t;
 }
 
+// A fresh tensor for every read: InputArchive::read re-seats a defined
+// tensor onto the stored one, which would alias earlier reads.
+torch::Tensor read_tensor(torch::serialize::InputArchive& a, const std::string& key) {
+  torch::Tensor t;
+  a.read(key, t);
+  return t;
+}
+
 std::string tensor_string(const torch::Tensor& t) {
   const torch::Tensor c = t.contiguous();
   return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), static_cast<std::size_t>(c.numel()));
@@ -588,13 +596,7 @@ class Trainer {
     }
     torch::serialize::InputArchive a;
     a.load_from(checkpoint_);
-    // A fresh tensor for every read: InputArchive::read re-seats a defined
-    // tensor onto the stored one, which would alias earlier reads.
-    auto read = [&](const std::string& key) {
-      torch::Tensor t;
-      a.read(key, t);
-      return t;
-    };
+    auto read = [&](const std::string& key) { return read_tensor(a, key); };
     const json meta = json::parse(tensor_string(read("meta")));
     if (meta.at("options") != options_json()) {
       throw ConfigError("--resume: checkpoint " + checkpoint_ + " was made with other options: " + meta.at("options").dump());
@@ -710,11 +712,7 @@ SlimCheckpoint slim_checkpoint(const std::string& in_path, const std::string& ou
   if (std::find(keys.begin(), keys.end(), "meta") == keys.end()) {
     throw ConfigError(in_path + ": not a training checkpoint (no meta record)");
   }
-  auto read = [&](const std::string& key) {
-    torch::Tensor t;
-    in.read(key, t);
-    return t;
-  };
+  auto read = [&](const std::string& key) { return read_tensor(in, key); };
   json meta;
   try {
     meta = json::parse(tensor_string(read("meta")));
