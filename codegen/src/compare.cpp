@@ -59,7 +59,13 @@ class ComparingPolicy final : public sim::RobotPolicy {
           if (std::fabs(fixed_reward - fr[k]) > 0.01) {
             ++a.reward_mismatches;
           } else {
-            a.max_network_error = std::max(a.max_network_error, std::fabs((fixed_value - fixed_reward) - (static_cast<double>(fv[k]) - fr[k])));
+            const double network_error = std::fabs((fixed_value - fixed_reward) - (static_cast<double>(fv[k]) - fr[k]));
+            if (network_error > a.max_network_error || a.worst_action < 0) {
+              a.max_network_error = network_error;
+              a.worst_case = world.case_index();
+              a.worst_time = world.global_time();
+              a.worst_action = static_cast<int>(k);
+            }
           }
         }
       }

@@ -87,6 +87,7 @@ void CrowdWorld::reset(Phase phase, std::uint32_t case_index, int human_num) {
                       std::to_string(count));
   }
   seed_ = case_seed(phase, case_index);
+  case_index_ = case_index;
   rng_.seed(seed_);
   global_time_ = 0.0;
   // robot.set(0, -R, 0, R, 0, 0, pi/2): every scenario starts the robot here.

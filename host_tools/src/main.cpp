@@ -655,7 +655,14 @@ int main(int argc, char** argv) {
                      {"agreement", r.agreement()}, {"max_value_error", r.max_value_error},
                      {"mean_value_error", r.mean_value_error}, {"max_network_error", r.max_network_error},
                      {"reward_mismatches", r.reward_mismatches}, {"actions", r.actions},
-                     {"status_mismatch", r.status_mismatch}});
+                     {"status_mismatch", r.status_mismatch},
+                     {"max_network_error_at", {{"case", r.worst_case}, {"time", r.worst_time}, {"action", r.worst_action}}}});
+      }
+      for (const auto& r : results) {
+        if (r.worst_action >= 0) {
+          std::printf("%s: largest error of discount*V at %s case %u, t = %.2f s, action %d (rerun: --first %u --count 1)\n",
+                      r.engine.c_str(), dsarl::sim::to_string(cmp.phase), r.worst_case, r.worst_time, r.worst_action, r.worst_case);
+        }
       }
       if (!cmp_json.empty()) {
         write_json_file(cmp_json, j);

@@ -473,6 +473,41 @@ TEST(CliCodegen, FloatWritesKernelAndReport) {
   }
 }
 
+// `dsarl compare`: the agreement table, and where the largest network error
+// happened, so that the worst state can be rerun on its own.
+TEST(CliCompare, ReportsAgreementAndWhereTheLargestErrorIs) {
+  const auto json = temp_dir() / "compare.json";
+  const CliRun r = run("compare --policy " + weights_file("sarl_invisible.json") +
+                       " --engines q16 --first 3 --cases 2 --calibration-episodes 2 --quiet --json " + json.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| q16 |"), std::string::npos) << r.output;
+  std::ifstream in(json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_EQ(j[0]["engine"], "q16");
+  EXPECT_GT(j[0]["decisions"].get<long long>(), 10);
+  EXPECT_EQ(j[0]["actions"].get<long long>(), 80 * j[0]["decisions"].get<long long>());
+  const nlohmann::json at = j[0]["max_network_error_at"];
+  const unsigned worst_case = at["case"].get<unsigned>();
+  EXPECT_TRUE(worst_case == 3 || worst_case == 4) << at.dump();
+  EXPECT_GT(at["time"].get<double>(), 0.0);
+  EXPECT_GE(at["action"].get<int>(), 0);
+  EXPECT_LT(at["action"].get<int>(), 80);
+  EXPECT_NE(r.output.find("q16: largest error of discount*V at test case " + std::to_string(worst_case) + ", t = "),
+            std::string::npos)
+      << r.output;
+  // Rerunning that one case finds the same maximum there.
+  const auto json1 = temp_dir() / "compare1.json";
+  const CliRun one = run("compare --policy " + weights_file("sarl_invisible.json") + " --engines q16 --first " +
+                         std::to_string(worst_case) + " --cases 1 --calibration-episodes 2 --quiet --json " + json1.string());
+  ASSERT_EQ(one.code, 0) << one.output;
+  std::ifstream in1(json1);
+  const nlohmann::json j1 = nlohmann::json::parse(in1);
+  EXPECT_EQ(j1[0]["max_network_error"].get<double>(), j[0]["max_network_error"].get<double>());
+  EXPECT_EQ(j1[0]["max_network_error_at"], at);
+  expect_usage_error("compare --policy " + weights_file("sarl_invisible.json") + " --first 499 --cases 5", "exceeds the 500 test cases");
+}
+
 // A cross compiler that fails (here a stand-in that exits 1, as one without
 // newlib would at link time) fails codegen with the step, the way out and the
 // tool's own message, and leaves no partial output.

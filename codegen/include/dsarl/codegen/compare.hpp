@@ -29,6 +29,12 @@ struct EngineAgreement {
   // reward is a step function (goal +1, collision -0.25); where the two
   // estimates land on different sides of a threshold the value jumps.
   double max_network_error = 0.0;
+  // Where max_network_error happened: the test case, the simulated time of
+  // the decision and the action (-1 until a network error was measured), so
+  // that the worst state can be rerun (`dsarl compare --first C --count 1`).
+  std::uint32_t worst_case = 0;
+  double worst_time = 0.0;
+  int worst_action = -1;
   long long reward_mismatches = 0;  // actions whose reward estimates differ by more than 0.01
   long long status_mismatch = 0;  // fixed engine did not return kOk where float valued actions
   long long actions = 0;          // (decision, action) pairs compared

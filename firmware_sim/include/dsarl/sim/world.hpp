@@ -82,6 +82,7 @@ class CrowdWorld {
   std::vector<ObservableState> observation() const;
   double global_time() const { return global_time_; }
   std::uint32_t seed() const { return seed_; }
+  std::uint32_t case_index() const { return case_index_; }  // of the last reset
   // The numpy-compatible stream seeded at reset; policies that draw random
   // numbers (as CrowdNav's do) draw from here, as in CrowdNav's global np.random.
   NumpyRandomState& rng() { return rng_; }
@@ -96,6 +97,7 @@ class CrowdWorld {
   std::vector<FullState> humans_;
   double global_time_ = 0.0;
   std::uint32_t seed_ = 0;
+  std::uint32_t case_index_ = 0;
   // Per-step scratch buffers, kept to avoid reallocating on every step.
   mutable std::vector<ObservableState> scratch_others_;
   mutable std::vector<HumanKinematics<double>> scratch_kinematics_;
