@@ -87,6 +87,33 @@ TEST(Features, LocalMapCellsAndVelocities) {
   EXPECT_EQ(occupied, 2.0);
 }
 
+// A human stopped at its goal keeps ORCA's residual velocity (here the one
+// of test case 468's human 0 at t = 21 s, 3.4e-7 m/s, heading about -163
+// degrees). Below 2^-7 m/s per component it has no heading: its map is the
+// world-frame map of a human with velocity exactly 0, which is what a board
+// computes from Q16.16 velocities (where the residue rounds to 0).
+TEST(Features, LocalMapOfAHumanStandingStillIsInTheWorldFrame) {
+  const double residue_vx = -3.2595968946225184e-07, residue_vy = -9.8894751943134906e-08;
+  std::vector<HumanFeatureState<double>> stopped = {{0, 0, residue_vx, residue_vy, 0.3}, {1.5, 0.2, 0, 1, 0.3}};
+  std::vector<HumanFeatureState<double>> at_rest = {{0, 0, 0, 0, 0.3}, {1.5, 0.2, 0, 1, 0.3}};
+  LocalMapSpec spec;
+  std::vector<double> a(spec.size()), b(spec.size());
+  local_map(stopped.data(), 2, 0, spec, a.data());
+  local_map(at_rest.data(), 2, 0, spec, b.data());
+  EXPECT_EQ(a, b);
+  const int ahead = 4 * 2 + 3;  // world frame: (1.5, 0.2) -> ix 3, iy 2
+  EXPECT_EQ(a[3 * ahead], 1.0);
+  EXPECT_NEAR(a[3 * ahead + 2], 1.0, 1e-12);  // its velocity (0, 1), unrotated
+  // Just above the threshold a human has a heading again: 8 mm/s along -x
+  // turns the map by pi, so the other human lands behind it.
+  std::vector<HumanFeatureState<double>> slow = {{0, 0, -0.008, 0, 0.3}, {1.5, 0.2, 0, 1, 0.3}};
+  local_map(slow.data(), 2, 0, spec, a.data());
+  const int behind = 4 * 1 + 0;  // (-1.5, -0.2) -> ix 0, iy 1
+  EXPECT_EQ(a[3 * behind], 1.0);
+  EXPECT_EQ(a[3 * ahead], 0.0);
+  EXPECT_NEAR(a[3 * behind + 2], -1.0, 1e-12);
+}
+
 TEST(Features, LocalMapAveragesACellsVelocities) {
   std::vector<HumanFeatureState<double>> hs = {{0, 0, 1, 0, 0.3}, {0.2, 0.2, 1, 0, 0.3}, {0.3, 0.1, 0, 1, 0.3}};
   LocalMapSpec spec;

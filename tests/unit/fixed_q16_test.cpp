@@ -603,6 +603,34 @@ TEST(FeaturesQ16, LocalMapAgreesWithDouble) {
   EXPECT_GT(occupied, 15000);
 }
 
+// A human stopped at its goal (test case 468: ORCA's residual velocity,
+// 3.4e-7 m/s) arrives in Q16.16 as velocity 0. Its map from those frames must
+// be the float policy's map from the unrounded velocity, which it is because
+// a human standing still has no heading in either (features.hpp).
+TEST(FeaturesQ16, LocalMapOfAStoppedHumanIsTheFloatPolicysFromItsFrames) {
+  const double residue_vx = -3.2595968946225184e-07, residue_vy = -9.8894751943134906e-08;
+  const std::vector<HumanFeatureState<double>> hd = {{-3.85968692867077, -0.79301743282226733, residue_vx, residue_vy, 0.3},
+                                                     {-2.2141274970940867, 0.2, 0.0, 0.5, 0.3},
+                                                     {-3.0, -1.6, 0.4, 0.1, 0.3}};
+  std::vector<HumanFeatureState<Q16>> hq;
+  for (const auto& h : hd) hq.push_back({quantize(h.px), quantize(h.py), quantize(h.vx), quantize(h.vy), quantize(h.radius)});
+  ASSERT_EQ(hq[0].vx.raw, 0);  // the residue is below half an LSB
+  ASSERT_EQ(hq[0].vy.raw, 0);
+  const LocalMapSpec spec;
+  std::vector<double> md(static_cast<std::size_t>(spec.size()));
+  std::vector<Q16> mq(static_cast<std::size_t>(spec.size()));
+  local_map(hd.data(), 3, 0, spec, md.data());
+  local_map(hq.data(), 3, 0, local_map_grid<Q16>(spec), mq.data());
+  int occupied = 0;
+  for (int c = 0; c < spec.cell_num * spec.cell_num; ++c) {
+    const std::size_t o = static_cast<std::size_t>(c * spec.channels);
+    EXPECT_EQ(mq[o].to_double(), md[o]) << "cell " << c;
+    occupied += md[o] > 0 ? 1 : 0;
+    for (int ch = 1; ch < spec.channels; ++ch) EXPECT_NEAR(mq[o + ch].to_double(), md[o + ch], 1e-4) << "cell " << c;
+  }
+  EXPECT_EQ(occupied, 2);
+}
+
 TEST(FeaturesQ16, LocalMapGridIsACompileTimeConstant) {
   constexpr LocalMapGrid<Q16> grid = local_map_grid<Q16>(LocalMapSpec{});
   static_assert(grid.cell_size == Q16(1) && grid.cell_num == 4 && grid.channels == 3 && grid.size() == 48, "");

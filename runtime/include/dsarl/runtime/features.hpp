@@ -117,6 +117,22 @@ constexpr bool valid(const LocalMapGrid<T>& g) {
 
 namespace features_detail {
 
+// Whether a human counts as standing still, so that it has no heading: both
+// velocity components below 2^-7 m/s (7.8 mm/s). CrowdNav takes atan2 of
+// whatever velocity is left, and a human stopped at its goal keeps ORCA's
+// residue, 1e-7 m/s and falling, so its map turns with a direction no sensor
+// could resolve. A board receives velocities in Q16.16 (LSB 1.5e-5 m/s),
+// where that residue is 0: under CrowdNav's rule the float policy's maps of
+// stopped humans could not be computed from the frames. Components, not the
+// norm, so that the test is exact in every number type (2^-7 is exact in
+// Q16.16 and float; rounding a velocity to Q16.16 flips it only within half
+// an LSB of the threshold).
+template <class T>
+bool standing_still(const HumanFeatureState<T>& h) {
+  const T still = T(1) / T(128);
+  return h.vx < still && -h.vx < still && h.vy < still && -h.vy < still;
+}
+
 // local_map() after validation; `grid` must be valid.
 template <class T>
 void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapGrid<T>& grid, T* out) {
@@ -129,7 +145,7 @@ void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const 
   int members[kMaxCellNum * kMaxCellNum] = {};
   for (int k = 0; k < grid.size(); ++k) out[k] = T(0);
   const HumanFeatureState<T>& me = humans[i];
-  const T heading = atan2(me.vy, me.vx);
+  const T heading = standing_still(me) ? T(0) : atan2(me.vy, me.vx);  // world frame, as atan2(0, 0)
   const T half = T(grid.cell_num) / T(2);
   const T cell = grid.cell_size;
   for (int j = 0; j < count; ++j) {
@@ -165,7 +181,8 @@ void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const 
 
 }  // namespace features_detail
 
-// Local map of human `i` from the other humans, in i's heading frame.
+// Local map of human `i` from the other humans, in i's heading frame (the
+// world frame for a human standing still, see standing_still()).
 // out gets grid.size() values, interleaved per cell [occ, vx, vy, ...].
 // Cells average the rotated velocities of the humans inside; empty cells 0.
 // An invalid grid (see valid()) leaves `out` untouched: it has no defined size.
