@@ -127,24 +127,28 @@ TEST(InMemoryEngine, FollowsTheFloatPolicy) {
   EXPECT_LE(r[0].max_value_error, 0.01);
 }
 
-// Test case 51 has near-collision states (V about -0.4) that drive value-head
-// channels (mlp3.1, mlp3.2) which calibration barely saw active to 5..12 x
-// their calibrated maximum. With a channel floor of 1/8 of the tensor's
-// largest they saturated and V erred by 0.070 (the README's former worst
-// case over 500 test cases); the 1/4 floor holds them (0.0036).
-TEST(InMemoryEngine, RareStatesDoNotSaturateTheValueHead) {
+// The state with q16's largest network error over the 500 test cases
+// (`dsarl compare --policy weights/dsarl_invisible.json --cases 500`: test
+// case 48, t = 3.75 s, 0.0072, where one local-map cell differs between the
+// Q16.16 and the double features)
+// stays within the 0.01 the README claims. With the model this file held
+// before, the worst state was saturation in the value head (test case 51),
+// which the 1/4 channel floor removed (docs/ARCHITECTURE.md, Quantization).
+TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
   const codegen::CalibrationOptions co;  // what `dsarl codegen` and `dsarl compare` use
   std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
       {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
   codegen::CompareOptions opt;
-  opt.first = 51;
+  opt.first = 48;
   opt.count = 1;
   const auto r = codegen::compare_engines(m, engines, opt);
   ASSERT_EQ(r.size(), 1u);
   EXPECT_GT(r[0].decisions, 40);
   EXPECT_EQ(r[0].reward_mismatches, 0);
+  EXPECT_GT(r[0].max_network_error, 0.001);  // the state is still there
   EXPECT_LE(r[0].max_network_error, 0.01);
+  EXPECT_EQ(r[0].worst_case, 48u);
 }
 
 // ---------------------------------------------------------------- edge cases
