@@ -16,6 +16,7 @@
 #include "dsarl_invisible_q16.hpp"
 #include "dsarl_invisible_q8w16.hpp"
 #ifdef DSARL_HAVE_TORCH
+#include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/torch_value_net.hpp"
 #endif
 
@@ -99,6 +100,7 @@ BENCHMARK(BM_Decide_FloatReference)->Unit(benchmark::kMicrosecond);
 void BM_Network_Libtorch80x5(benchmark::State& state) {
   Scene& s = scene();
   torch::set_num_threads(1);
+  dsarl::trainer::set_openblas_threads(1);  // and OpenBLAS's own pool: one thread, as every other row
   torch::NoGradGuard no_grad;
   dsarl::trainer::TorchValueNet net(s.model);
   // The 80 candidate states' rows, built as the float policy builds them.

@@ -42,4 +42,9 @@ void reexec_with_openblas_core_if_needed(char** argv) {
                std::getenv("OPENBLAS_CORETYPE"));
 }
 
+void set_openblas_threads(int n) {
+  using SetThreads = void (*)(int);
+  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(n);
+}
+
 }  // namespace dsarl::trainer

@@ -1,7 +1,5 @@
 #include "dsarl/trainer/trainer.hpp"
 
-#include <dlfcn.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -688,15 +686,6 @@ class Trainer {
 
 }  // namespace
 
-namespace {
-// OpenBLAS runs its own thread pool beside torch's; at these matrix sizes the
-// two fight (3x slower on 2 cores), so it gets the same thread count.
-void set_blas_threads(int n) {
-  using SetThreads = void (*)(int);
-  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(n);
-}
-}  // namespace
-
 SlimCheckpoint slim_checkpoint(const std::string& in_path, const std::string& out_path) {
   if (!std::filesystem::exists(in_path)) throw ConfigError(in_path + ": no such checkpoint");
   if (std::filesystem::absolute(in_path) == std::filesystem::absolute(out_path)) {
@@ -747,7 +736,7 @@ TrainResult train(const TrainOptions& options) {
   if (options.out_path.empty()) throw ConfigError("--out: a weights file path is required");
   if (options.threads < 1 || options.threads > 64) throw ConfigError("--threads: must be in [1, 64]");
   torch::set_num_threads(options.threads);
-  set_blas_threads(options.threads);
+  set_openblas_threads(options.threads);
   torch::manual_seed(options.seed);
   at::globalContext().setUserEnabledMkldnn(false);
   // The kernels decide the speed and the rounding (so the weights bit for bit).

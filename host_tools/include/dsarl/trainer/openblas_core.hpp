@@ -25,4 +25,9 @@ bool choose_openblas_core_for_this_cpu();
 // with a note on stderr: the program runs, slower).
 void reexec_with_openblas_core_if_needed(char** argv);
 
+// OpenBLAS runs its own thread pool beside torch's (torch::set_num_threads
+// does not size it); at our matrix sizes the two fight (3x slower on 2
+// cores), so callers give it torch's count. No-op without OpenBLAS.
+void set_openblas_threads(int n);
+
 }  // namespace dsarl::trainer
