@@ -660,7 +660,7 @@ int main(int argc, char** argv) {
       }
       for (const auto& r : results) {
         if (r.worst_action >= 0) {
-          std::printf("%s: largest error of discount*V at %s case %u, t = %.2f s, action %d (rerun: --first %u --count 1)\n",
+          std::printf("%s: largest error of discount*V at %s case %u, t = %.2f s, action %d (rerun: --first %u --cases 1)\n",
                       r.engine.c_str(), dsarl::sim::to_string(cmp.phase), r.worst_case, r.worst_time, r.worst_action, r.worst_case);
         }
       }

@@ -496,6 +496,7 @@ TEST(CliCompare, ReportsAgreementAndWhereTheLargestErrorIs) {
   EXPECT_NE(r.output.find("q16: largest error of discount*V at test case " + std::to_string(worst_case) + ", t = "),
             std::string::npos)
       << r.output;
+  EXPECT_NE(r.output.find("(rerun: --first " + std::to_string(worst_case) + " --cases 1)"), std::string::npos) << r.output;
   // Rerunning that one case finds the same maximum there.
   const auto json1 = temp_dir() / "compare1.json";
   const CliRun one = run("compare --policy " + weights_file("sarl_invisible.json") + " --engines q16 --first " +

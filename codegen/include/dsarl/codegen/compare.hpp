@@ -31,7 +31,7 @@ struct EngineAgreement {
   double max_network_error = 0.0;
   // Where max_network_error happened: the test case, the simulated time of
   // the decision and the action (-1 until a network error was measured), so
-  // that the worst state can be rerun (`dsarl compare --first C --count 1`).
+  // that the worst state can be rerun (`dsarl compare --first C --cases 1`).
   std::uint32_t worst_case = 0;
   double worst_time = 0.0;
   int worst_action = -1;
