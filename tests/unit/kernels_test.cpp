@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <random>
 #include <vector>
 
@@ -125,6 +126,43 @@ void check_dense(int qmax, std::uint32_t seed) {
 TEST(Kernels, DenseInt16OptimizedIsBitExact) { check_dense<std::int16_t, false>(32767, 1); }
 TEST(Kernels, DenseInt8OptimizedIsBitExact) { check_dense<std::int8_t, false>(127, 2); }
 TEST(Kernels, DenseInt8Int32AccumulationIsBitExact) { check_dense<std::int8_t, true>(127, 3); }
+
+// The raw accumulators of the optimized dot products against the reference's
+// int64 sums: widths past one int32 chunk of the x86 kernel (256 columns) and
+// the inputs that make the partial sums largest (every product of one sign at
+// the full int16 range, and weights whose low byte is 255).
+template <class W>
+void check_exact_dots(int qmax, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  for (int trial = 0; trial < 24; ++trial) {
+    const int cols = trial < 8 ? 250 + trial * 47 : 1 + static_cast<int>(rng() % 700);
+    std::vector<std::int16_t> x = random_weights<std::int16_t>(rng, static_cast<std::size_t>(4) * cols, 32767);
+    std::vector<W> w = random_weights<W>(rng, static_cast<std::size_t>(cols), qmax);
+    if (trial % 3 == 0) {
+      const W big = static_cast<W>(qmax);  // 32767 = 127 * 256 + 255: both halves at their largest
+      for (auto& v : w) v = (rng() & 1) ? big : static_cast<W>(-qmax);
+      for (int k = 0; k < cols; ++k) {
+        const std::int16_t sign = w[static_cast<std::size_t>(k)] > 0 ? 1 : -1;
+        for (int r = 0; r < 4; ++r) x[static_cast<std::size_t>(r) * cols + k] = static_cast<std::int16_t>((r % 2 ? -sign : sign) * 32767);
+      }
+    }
+    std::int64_t got[4];
+    q::dot4<W, false>(x.data(), x.data() + cols, x.data() + 2 * cols, x.data() + 3 * cols, w.data(), cols, got);
+    for (int r = 0; r < 4; ++r) {
+      std::int64_t want = 0;
+      q::dense_accumulate_ref(x.data() + static_cast<std::size_t>(r) * cols, cols, w.data(), cols, 1, &want);
+      ASSERT_EQ(got[r], want) << "dot4, trial " << trial << " cols " << cols << " row " << r;
+      ASSERT_EQ((q::dot1<W, false>(x.data() + static_cast<std::size_t>(r) * cols, w.data(), cols)), want)
+          << "dot1, trial " << trial << " cols " << cols << " row " << r;
+    }
+    if (trial % 3 == 0 && static_cast<std::int64_t>(cols) * qmax * 32767 > (std::int64_t{1} << 31)) {
+      EXPECT_GT(std::abs(got[0]), std::int64_t{1} << 31) << "the worst case must exceed int32, or it tests nothing";
+    }
+  }
+}
+
+TEST(Kernels, Int16DotProductsAreExactPastInt32) { check_exact_dots<std::int16_t>(32767, 4); }
+TEST(Kernels, Int8DotProductsAreExactPastInt32) { check_exact_dots<std::int8_t>(127, 5); }
 
 TEST(Kernels, SplitLayerEqualsWholeLayer) {
   // [a | b] . x computed as (bias + W_b . x_b) then + W_a . x_a: what the

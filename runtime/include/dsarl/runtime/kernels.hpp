@@ -214,22 +214,93 @@ inline __m256i load_weights(const std::int16_t* w) { return _mm256_loadu_si256(r
 inline __m256i load_weights(const std::int8_t* w) {
   return _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(w)));
 }
-// 8 exact int32 pair sums widened into 4 int64 lanes.
-inline __m256i add_pairs64(__m256i acc, __m256i pairs) {
-  acc = _mm256_add_epi64(acc, _mm256_cvtepi32_epi64(_mm256_castsi256_si128(pairs)));
-  return _mm256_add_epi64(acc, _mm256_cvtepi32_epi64(_mm256_extracti128_si256(pairs, 1)));
-}
-inline std::int64_t sum64(__m256i v) {
-  const __m128i s = _mm_add_epi64(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  return _mm_cvtsi128_si64(s) + _mm_extract_epi64(s, 1);
-}
 inline std::int64_t sum32(__m256i v) {
   __m128i s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
   s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4e));
   s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xb1));
   return _mm_cvtsi128_si32(s);
 }
+
+// Lanes [0, n) of 16 int16 lanes from p, n even and < 16, the rest 0,
+// reading nothing past p + n (rows end anywhere in the workspace).
+inline __m256i load_tail(const std::int16_t* p, int n) {
+  const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(n / 2), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  return _mm256_maskload_epi32(reinterpret_cast<const int*>(p), mask);
+}
+// The four int32 lane sums of v[0..3], in one vector.
+inline __m128i sum32x4(const __m256i* v) {
+  const __m256i ab = _mm256_hadd_epi32(_mm256_hadd_epi32(v[0], v[1]), _mm256_hadd_epi32(v[2], v[3]));
+  return _mm_add_epi32(_mm256_castsi256_si128(ab), _mm256_extracti128_si256(ab, 1));
+}
+
+// Exact int64 dot products of kRows (1 or 4) rows with one weight row, with
+// no widening in the inner loop: widening every pmaddwd result to int64
+// took three shuffle-port uops and bound the kernel. An int16 weight splits
+// as w = 256 * hi + lo, hi = w >> 8 in [-128, 127] and lo = w & 255 in
+// [0, 255]; every product x * hi and x * lo is at most 32767 * 255 in
+// magnitude, so int32 sums of up to kExactChunk = 256 columns cannot
+// overflow (256 * 32767 * 255 < 2^31) and the result is 256 * sum(hi) +
+// sum(lo), exactly dot_pairs's integer. int8 weights need no split
+// (|x * w| <= 32767 * 128). With int16 weights the last cols % 16 columns
+// go through one masked vector step (an odd last column by hand); int8
+// weights have no masked load, so their last columns are summed in scalar.
+constexpr int kExactChunk = 256;
+template <int kRows, class W>
+inline void dot_rows_exact(const std::int16_t* const* x, const W* w, int cols, std::int64_t* out) {
+  static_assert(kRows == 1 || kRows == 4, "one row, or four sharing the weight row");
+  constexpr bool kSplit = sizeof(W) == 2;
+  const int even = kSplit ? cols & ~1 : cols & ~15;  // the columns the vector steps take
+  std::int64_t total[kRows] = {};
+  __m256i total4 = _mm256_setzero_si256();  // kRows == 4: the four int64 totals
+  for (int c0 = 0; c0 < even; c0 += kExactChunk) {
+    const int c1 = even - c0 < kExactChunk ? even : c0 + kExactChunk;
+    __m256i hi[kRows], lo[kRows];
+    for (int r = 0; r < kRows; ++r) hi[r] = lo[r] = _mm256_setzero_si256();
+    auto step = [&](__m256i wv, auto load_x) {
+      if constexpr (kSplit) {
+        const __m256i wh = _mm256_srai_epi16(wv, 8);
+        const __m256i wl = _mm256_and_si256(wv, _mm256_set1_epi16(0xFF));
+        for (int r = 0; r < kRows; ++r) {
+          const __m256i xv = load_x(r);
+          hi[r] = _mm256_add_epi32(hi[r], _mm256_madd_epi16(xv, wh));
+          lo[r] = _mm256_add_epi32(lo[r], _mm256_madd_epi16(xv, wl));
+        }
+      } else {
+        for (int r = 0; r < kRows; ++r) lo[r] = _mm256_add_epi32(lo[r], _mm256_madd_epi16(load_x(r), wv));
+      }
+    };
+    int k = c0;
+    for (; k + 16 <= c1; k += 16) {
+      step(load_weights(w + k), [&](int r) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x[r] + k)); });
+    }
+    if constexpr (kSplit) {
+      if (k < c1) {
+        const int n = c1 - k;
+        step(load_tail(w + k, n), [&](int r) { return load_tail(x[r] + k, n); });
+      }
+    }
+    if constexpr (kRows == 4) {
+      // 256 * hi + lo, widened to int64 (the shift is the exact product:
+      // two's complement, and |256 * hi| < 2^39)
+      total4 = _mm256_add_epi64(total4, _mm256_cvtepi32_epi64(sum32x4(lo)));
+      if constexpr (kSplit) total4 = _mm256_add_epi64(total4, _mm256_slli_epi64(_mm256_cvtepi32_epi64(sum32x4(hi)), 8));
+    } else {
+      total[0] += sum32(lo[0]);
+      if constexpr (kSplit) total[0] += sum32(hi[0]) * 256;
+    }
+  }
+  for (int k = even; k < cols; ++k) {
+    for (int r = 0; r < kRows; ++r) total[r] += static_cast<std::int32_t>(x[r][k]) * w[k];
+  }
+  if constexpr (kRows == 4) {
+    alignas(32) std::int64_t t[4];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(t), total4);
+    for (int r = 0; r < 4; ++r) total[r] += t[r];
+  }
+  for (int r = 0; r < kRows; ++r) out[r] = total[r];
+}
 }  // namespace avx2
+
 #endif
 
 #if defined(DSARL_KERNELS_ARM_DSP)
@@ -627,39 +698,10 @@ inline void dot4(const std::int16_t* x0, const std::int16_t* x1, const std::int1
     arm_dsp::dot_rows<2, W, false>(x + 2, w, cols, out + 2);
   }
 #elif defined(DSARL_KERNELS_AVX2)
-  const int vec = cols & ~15;
-  __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;
-  for (int k = 0; k < vec; k += 16) {
-    const __m256i wv = avx2::load_weights(w + k);
-    const __m256i p0 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x0 + k)), wv);
-    const __m256i p1 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x1 + k)), wv);
-    const __m256i p2 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x2 + k)), wv);
-    const __m256i p3 = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x3 + k)), wv);
-    if constexpr (kInt32Accumulate) {
-      a0 = _mm256_add_epi32(a0, p0);
-      a1 = _mm256_add_epi32(a1, p1);
-      a2 = _mm256_add_epi32(a2, p2);
-      a3 = _mm256_add_epi32(a3, p3);
-    } else {
-      a0 = avx2::add_pairs64(a0, p0);
-      a1 = avx2::add_pairs64(a1, p1);
-      a2 = avx2::add_pairs64(a2, p2);
-      a3 = avx2::add_pairs64(a3, p3);
-    }
-  }
-  std::int64_t tail[4];
-  dot4_portable<W, kInt32Accumulate>(x0 + vec, x1 + vec, x2 + vec, x3 + vec, w + vec, cols - vec, tail);
-  if constexpr (kInt32Accumulate) {
-    out[0] = avx2::sum32(a0) + tail[0];
-    out[1] = avx2::sum32(a1) + tail[1];
-    out[2] = avx2::sum32(a2) + tail[2];
-    out[3] = avx2::sum32(a3) + tail[3];
-  } else {
-    out[0] = avx2::sum64(a0) + tail[0];
-    out[1] = avx2::sum64(a1) + tail[1];
-    out[2] = avx2::sum64(a2) + tail[2];
-    out[3] = avx2::sum64(a3) + tail[3];
-  }
+  // One kernel for both accumulator widths: dot_rows_exact gives the exact
+  // integer, which is also the int32 one wherever the codegen proved it fits.
+  const std::int16_t* const x[4] = {x0, x1, x2, x3};
+  avx2::dot_rows_exact<4>(x, w, cols, out);
 #else
   dot4_portable<W, kInt32Accumulate>(x0, x1, x2, x3, w, cols, out);
 #endif
@@ -680,23 +722,9 @@ inline std::int64_t dot1(const std::int16_t* x, const W* w, int cols) {
     return out;
   }
 #elif defined(DSARL_KERNELS_AVX2)
-  const int vec = cols & ~15;
-  __m256i a = _mm256_setzero_si256();
-  for (int k = 0; k < vec; k += 16) {
-    const __m256i p = _mm256_madd_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + k)), avx2::load_weights(w + k));
-    if constexpr (kInt32Accumulate) {
-      a = _mm256_add_epi32(a, p);
-    } else {
-      a = avx2::add_pairs64(a, p);
-    }
-  }
-  std::int64_t tail[4];
-  dot4_portable<W, kInt32Accumulate>(x + vec, x + vec, x + vec, x + vec, w + vec, cols - vec, tail);
-  if constexpr (kInt32Accumulate) {
-    return avx2::sum32(a) + tail[0];
-  } else {
-    return avx2::sum64(a) + tail[0];
-  }
+  std::int64_t sum;
+  avx2::dot_rows_exact<1>(&x, w, cols, &sum);
+  return sum;
 #else
   if constexpr (kInt32Accumulate) {
     return dot_int32(x, w, cols);
