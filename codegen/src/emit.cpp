@@ -362,7 +362,13 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << " (world seed = CrowdNav's phase offset + case), " << c.decisions << " decisions, " << c.ranges.actions
     << " candidate actions, " << c.ranges.rows << " human rows; activation formats cover " << c.options.headroom
     << " x the largest value seen per channel (at least " << c.options.channel_floor << " of the tensor's), input formats "
-    << c.options.input_headroom << " x.\n"
+    << c.options.input_headroom << " x.\n";
+  if (qp.precision == Precision::kQ8W16 && !c.options.int16_layers.empty()) {
+    o << "- int16 weights kept in:";
+    for (const std::string& n : c.options.int16_layers) o << " " << n;
+    o << " (`--int16-layers`); every other layer has int8 weights.\n";
+  }
+  o
     << "- Rounding: round half up everywhere (qmath.hpp); int16 activations saturate to [-32767, 32767].\n\n"
     << "## Layers\n\n| Layer | Shape | Weights | Weight scale (per channel) | Output | Output scale (per channel) | Accumulator bound | Saturated weights |\n"
     << "|---|---|---|---|---|---|---|---|\n";
@@ -403,7 +409,7 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
   j["policy"] = model::to_string(qp.kind);
   const Calibration& c = qp.calibration;
   j["calibration"] = {{"phase", sim::to_string(c.options.phase)}, {"first_case", c.options.first_case},
-                      {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"channel_floor", c.options.channel_floor}, {"input_headroom", c.options.input_headroom}, {"decisions", c.decisions},
+                      {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"channel_floor", c.options.channel_floor}, {"input_headroom", c.options.input_headroom}, {"int16_layers", c.options.int16_layers}, {"decisions", c.decisions},
                       {"actions", c.ranges.actions}, {"rows", c.ranges.rows}, {"input_max", c.ranges.input_max},
                       {"tensor_max", c.ranges.max_abs}};
   for (const LayerReport& r : qp.report) {

@@ -146,14 +146,15 @@ struct Builder {
     if (out > q::kMaxLayerWidth || in > 2 * q::kMaxLayerWidth) {
       throw CodegenError(name + ": " + std::to_string(out) + "x" + std::to_string(in) + " exceeds the engine's width limit " + std::to_string(q::kMaxLayerWidth));
     }
-    const double qmax = precision == Precision::kQ16 ? 32767.0 : 127.0;
+    const bool wide = precision == Precision::kQ16 || keeps_int16(name);
+    const double qmax = wide ? 32767.0 : 127.0;
     QuantizedPolicy::Layer L;
     L.name = name;
     LayerReport rep;
     rep.name = name;
     rep.in = in;
     rep.out = out;
-    rep.weight_type = precision == Precision::kQ16 ? "int16" : "int8";
+    rep.weight_type = wide ? "int16" : "int8";
     rep.relu = relu;
     if (static_cast<int>(out_scale.size()) != out) throw CodegenError(name + ": calibration has " + std::to_string(out_scale.size()) + " channels, the layer " + std::to_string(out));
     rep.out_scale_min = *std::min_element(out_scale.begin(), out_scale.end());
@@ -180,7 +181,7 @@ struct Builder {
           q = std::clamp(q, -qmax, qmax);
           ++rep.saturated_weights;
         }
-        if (precision == Precision::kQ16) {
+        if (wide) {
           L.w16.push_back(static_cast<std::int16_t>(q));
         } else {
           L.w8.push_back(static_cast<std::int8_t>(q));
@@ -198,11 +199,20 @@ struct Builder {
     }
     if (worst_bound >= std::ldexp(1.0, 47)) throw CodegenError(name + ": accumulator bound 2^" + std::to_string(std::log2(worst_bound)) + " exceeds 2^47");
     rep.accumulator_bound_log2 = std::log2(std::max(worst_bound, 1.0));
-    rep.int32_accumulate = precision == Precision::kQ8W16 && worst_bound < std::ldexp(1.0, 31);
+    rep.int32_accumulate = !wide && worst_bound < std::ldexp(1.0, 31);
     L.view = {in, out, nullptr, nullptr, nullptr, nullptr, static_cast<std::uint8_t>(relu ? 1 : 0),
               static_cast<std::uint8_t>(out_value ? 1 : 0), static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0)};
     out_report().push_back(rep);
     return L;
+  }
+
+  // Whether layer `name` ("mlp3.0") is named in int16_layers, itself or by its MLP.
+  bool keeps_int16(const std::string& name) const {
+    const std::string mlp = name.substr(0, name.find('.'));
+    for (const std::string& n : cal.options.int16_layers) {
+      if (n == name || n == mlp) return true;
+    }
+    return false;
   }
 
   std::vector<LayerReport>& out_report() { return qp.report; }
@@ -284,6 +294,18 @@ void check_supported(const model::Model& m, int max_humans) {
   }
 }
 
+void check_int16_layers(const model::Model& m, const std::vector<std::string>& names) {
+  for (const std::string& n : names) {
+    if (m.tensors.count(n + ".weight") != 0 || m.tensors.count(n + ".0.weight") != 0) continue;
+    std::string layers;
+    for (const auto& entry : m.tensors) {
+      const std::string& t = entry.first;
+      if (t.size() > 7 && t.compare(t.size() - 7, 7, ".weight") == 0) layers += (layers.empty() ? "" : ", ") + t.substr(0, t.size() - 7);
+    }
+    throw CodegenError("int16 layers: the model has no MLP or layer '" + n + "' (its layers: " + layers + ")");
+  }
+}
+
 std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& cal,
                                           int max_humans) {
   check_supported(m, max_humans);
@@ -293,6 +315,7 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
     throw CodegenError("calibration was made for another input width");
   }
 
+  check_int16_layers(m, cal.options.int16_layers);
   auto qp = std::make_unique<QuantizedPolicy>();
   qp->precision = precision;
   qp->kind = a.kind;

@@ -3,6 +3,7 @@
 #include <sys/personality.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -161,6 +162,7 @@ std::shared_ptr<dsarl::codegen::DecisionEngine> kernel_engine(const dsarl::model
     return dsarl::codegen::make_float_engine(dsarl::codegen::float_tables(m, max_humans));
   }
   const dsarl::codegen::Precision p = dsarl::codegen::parse_precision(precision);
+  dsarl::codegen::check_int16_layers(m, cal.int16_layers);
   const dsarl::codegen::Calibration c = dsarl::codegen::calibrate(
       m, cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); });
   std::shared_ptr<const dsarl::codegen::QuantizedPolicy> tables = dsarl::codegen::quantize(m, p, c, max_humans);
@@ -253,6 +255,7 @@ int main(int argc, char** argv) {
   eval->add_option("--channel-floor", eval_cal.channel_floor, "fixed-point engines: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  eval->add_option("--int16-layers", eval_cal.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
 
   // fil
   const auto filc = dsarl::tools::add_fil_command(app);
@@ -303,6 +306,7 @@ int main(int argc, char** argv) {
   codegenc->add_option("--channel-floor", cg_cal.channel_floor, "fixed point: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  codegenc->add_option("--int16-layers", cg_cal.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
   codegenc->add_flag("--no-stack-bound", cg_no_stack_bound,
                      "skip the report's worst-case stack of decide() on Cortex-M4 (by default the kernel is compiled "
                      "with arm-none-eabi-g++, when installed, and its call graph bounded)");
@@ -336,6 +340,7 @@ int main(int argc, char** argv) {
   comparec->add_option("--channel-floor", cmp.calibration.channel_floor, "no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  comparec->add_option("--int16-layers", cmp.calibration.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
   comparec->add_option("--exploration", cmp.calibration.exploration, "calibration: probability of a random action")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
@@ -462,6 +467,9 @@ int main(int argc, char** argv) {
   try {
     if (dsarl::tools::fil_command_parsed(*filc)) return dsarl::tools::run_fil_command(*filc);
     if (eval->parsed()) {
+      if (!eval_cal.int16_layers.empty() && eval_engine != "q8w16") {
+        throw std::invalid_argument("--int16-layers: applies to --engine q8w16 only");
+      }
       eo.phase = dsarl::tools::parse_phase(eval_phase);
       eo.progress = !eval_quiet;
       dsarl::tools::validate_case_range(eo.phase, eo.first, eo.count);
@@ -579,6 +587,9 @@ int main(int argc, char** argv) {
 #endif
     }
     if (codegenc->parsed()) {
+      if (!cg_cal.int16_layers.empty() && cg_precision != "q8w16") {
+        throw std::invalid_argument("--int16-layers: applies to --precision q8w16 only");
+      }
       const std::string bytes = dsarl::model::read_weights_file(cg_weights);  // one read: the model and its fingerprint
       const dsarl::model::Model m = dsarl::model::parse_model(bytes, cg_weights);
       dsarl::codegen::EmitOptions eopt;
@@ -608,6 +619,7 @@ int main(int argc, char** argv) {
                     ft->policy.actions.count);
       } else {
         const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
+        dsarl::codegen::check_int16_layers(m, cg_cal.int16_layers);
         const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
             m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
         const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
@@ -634,12 +646,21 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (comparec->parsed()) {
+      if (!cmp.calibration.int16_layers.empty() &&
+          std::find(cmp_engines.begin(), cmp_engines.end(), "q8w16") == cmp_engines.end()) {
+        throw std::invalid_argument("--int16-layers: applies to the q8w16 engine, which --engines leaves out");
+      }
       cmp.phase = dsarl::tools::parse_phase(cmp_phase);
       dsarl::tools::validate_case_range(cmp.phase, cmp.first, cmp.count);
       const dsarl::model::Model m = dsarl::model::load_model(cmp_weights);
       std::vector<std::pair<std::string, std::shared_ptr<dsarl::codegen::DecisionEngine>>> engines;
       for (const std::string& e : cmp_engines) {
-        engines.emplace_back(e, kernel_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
+        std::string label = e;  // q8w16 names the layers it keeps in int16
+        if (e == "q8w16" && !cmp.calibration.int16_layers.empty()) {
+          for (std::size_t k = 0; k < cmp.calibration.int16_layers.size(); ++k) label += (k ? "," : " (int16: ") + cmp.calibration.int16_layers[k];
+          label += ")";
+        }
+        engines.emplace_back(label, kernel_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
       }
       const auto results = dsarl::codegen::compare_engines(
           m, engines, cmp, [&](std::uint32_t d, std::uint32_t t) { print_progress("compare", d, t, cmp_quiet); });

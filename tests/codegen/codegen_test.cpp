@@ -110,6 +110,39 @@ TEST(InMemoryEngine, EqualsTheGeneratedKernel) {
   }
 }
 
+// `--int16-layers`: a q8w16 engine keeps the named MLPs and layers in int16
+// (a mix the generated code runs with WeightTypes::kAny) and stays bit-exact
+// with the reference engine; a name the model lacks is refused, listing its
+// layers.
+TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  codegen::CalibrationOptions co;
+  co.episodes = 3;
+  co.int16_layers = {"mlp2", "mlp3.0"};
+  std::shared_ptr<const codegen::QuantizedPolicy> tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
+  int wide = 0, narrow = 0;
+  for (const codegen::LayerReport& r : tables->report) {
+    const bool keep = r.name == "mlp2.0" || r.name == "mlp2.2" || r.name == "mlp3.0";
+    EXPECT_EQ(r.weight_type, keep ? "int16" : "int8") << r.name;
+    (keep ? wide : narrow) += 1;
+  }
+  EXPECT_EQ(wide, 3);
+  EXPECT_GT(narrow, 8);
+  auto engine = codegen::make_engine(tables, codegen::EngineKind::kHoisted);
+  const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", kSmallSet / 4, 500);
+  expect_bit_exact([&](const q::Observation& o, q::Decision& d) { engine->decide(o, d); }, tables->policy, obs);
+
+  co.int16_layers = {"mlp2", "mlp3.1"};  // mlp3.1 is a ReLU: no weights
+  try {
+    codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
+    FAIL() << "expected a CodegenError";
+  } catch (const codegen::CodegenError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("'mlp3.1'"), std::string::npos) << what;
+    EXPECT_NE(what.find("mlp3.0, mlp3.2"), std::string::npos) << what;
+  }
+}
+
 TEST(InMemoryEngine, FollowsTheFloatPolicy) {
   // A short version of `dsarl compare` (the README has the 500-case figures).
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");

@@ -565,6 +565,37 @@ TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {
                      "--precision");
 }
 
+// --int16-layers: the named MLP keeps int16 weights in the generated tables,
+// the report says so, and names the option does not apply to are refused.
+TEST(CliCodegen, Int16LayersKeepTheNamedMlpInInt16) {
+  const auto dir = temp_dir() / "gen_mixed";
+  const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+                       " --precision q8w16 --int16-layers mlp3 --name mixed --calibration-episodes 1 --no-stack-bound --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream src(dir / "mixed.cpp");
+  std::stringstream ss;
+  ss << src.rdbuf();
+  EXPECT_NE(ss.str().find("const std::int16_t kMlp3_0_weight"), std::string::npos);
+  EXPECT_NE(ss.str().find("const std::int8_t kMlp1_0_weight"), std::string::npos);
+  EXPECT_NE(ss.str().find("WeightTypes::kAny"), std::string::npos);
+  std::ifstream report_in(dir / "mixed_report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  EXPECT_EQ(report["calibration"]["int16_layers"], nlohmann::json::array({"mlp3"}));
+  for (const auto& layer : report["layers"]) {
+    const std::string name = layer["name"];
+    EXPECT_EQ(layer["weight_type"], name.rfind("mlp3.", 0) == 0 ? "int16" : "int8") << name;
+  }
+
+  const std::string sarl = weights_file("sarl_invisible.json");
+  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_mixed_q16").string() + " --int16-layers mlp2", "q8w16 only");
+  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_mixed_bad").string() +
+                         " --precision q8w16 --int16-layers mlp7 --quiet",
+                     "'mlp7'");
+  EXPECT_FALSE(std::filesystem::exists(temp_dir() / "gen_mixed_bad" / "gen_mixed_bad.cpp"));
+  expect_usage_error("compare --policy " + sarl + " --engines q16 --int16-layers mlp2 --cases 1", "--int16-layers");
+  expect_usage_error("eval --policy " + sarl + " --engine q16 --int16-layers mlp2 --cases 1", "--int16-layers");
+}
+
 TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
   expect_usage_error("eval --policy orca --engine q16 --cases 1", "--engine");
   expect_usage_error("eval --policy orca --engine float32 --cases 1", "--engine");

@@ -44,6 +44,11 @@ struct CalibrationOptions {
   // (as in training), so near-collision states, whose activations reach far
   // beyond the usual range, are in the calibration data.
   double exploration = 0.0;
+  // q8w16 only: MLPs ("mlp2") or layers ("mlp3.0") that keep int16 weights.
+  // int8 weights everywhere move the DSARL value by 1e-3 on average and
+  // change 12% of decisions; mlp1, mlp2 and mlp3 carry that error and the
+  // attention MLPs barely any (docs/ARCHITECTURE.md, Quantization).
+  std::vector<std::string> int16_layers;
 };
 
 struct Calibration {
@@ -112,6 +117,11 @@ class QuantizedPolicy {
 // 1 <= max_humans <= the observation capacity); throws CodegenError (or the
 // model's own validation error) naming what to fix.
 void check_supported(const model::Model& m, int max_humans);
+
+// Throws CodegenError unless every name is one of the model's MLPs ("mlp2")
+// or layers ("mlp3.0"), listing the layers it has. quantize() checks it too;
+// the CLI calls it before calibrating, so a typo costs no calibration run.
+void check_int16_layers(const model::Model& m, const std::vector<std::string>& names);
 
 // Throws CodegenError naming the layer for unsupported architectures, shapes
 // the engines cannot hold, and out-of-range scales.
