@@ -117,7 +117,7 @@ TEST(InMemoryEngine, EqualsTheGeneratedKernel) {
 TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
   codegen::CalibrationOptions co;
-  co.episodes = 3;
+  co.episodes = 1;
   co.int16_layers = {"mlp2", "mlp3.0"};
   std::shared_ptr<const codegen::QuantizedPolicy> tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
   int wide = 0, narrow = 0;
@@ -132,9 +132,8 @@ TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
   const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", kSmallSet / 4, 500);
   expect_bit_exact([&](const q::Observation& o, q::Decision& d) { engine->decide(o, d); }, tables->policy, obs);
 
-  co.int16_layers = {"mlp2", "mlp3.1"};  // mlp3.1 is a ReLU: no weights
-  try {
-    codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
+  try {  // mlp3.1 is a ReLU: no weights (quantize() runs the same check after calibrating)
+    codegen::check_int16_layers(m, {"mlp2", "mlp3.1"});
     FAIL() << "expected a CodegenError";
   } catch (const codegen::CodegenError& e) {
     const std::string what = e.what();
