@@ -135,19 +135,31 @@ dsarl_warnings(dsarl_vcan_tests)
 gtest_discover_tests(dsarl_vcan_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
 # The guest runs this build's binaries as they are (sanitized ones with their
 # runtimes). Its 50-case lockstep comparison is against in-process runs
-# computed natively beforehand, so the guest's time goes to the bus run
-# (~0.25 s an emulated decision, sanitized or not; the 50 cases took 1119 s
-# on the loaded 2-core development machine). COST: start it first,
-# so the rest of the suite runs beside it.
+# computed natively beforehand, so the guest's time goes to the bus run,
+# nearly all of it in the firmware's decisions (see the vcan programs below).
+# COST: start it first, so the rest of the suite runs beside it.
 add_test(NAME vcan_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vcan/run_vm_tests.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(vcan_suite PROPERTIES TIMEOUT 3000 COST 100000 ENVIRONMENT "DSARL_VCAN_CASES=50;DSARL_VCAN_TIMEOUT=2700")
 # The same programs with the generated q16 DSARL kernel built in (--kernel
 # generated): no calibration at start-up, which takes a minute under QEMU TCG.
+# In a sanitized build the kernel is compiled here without sanitizers
+# (vcan/unsanitized_kernel.cpp): the guest emulates every instruction, and
+# ASan/UBSan checks in the kernel's inner loops made an emulated decision
+# cost over a second, which put the 50-case run past the CI time limit. The
+# kernel is checked under the sanitizers by the host tests (the bit-exact
+# shards); the transport, firmware loop and codec here stay sanitized. The
+# wrapper is an object of each program, so its copies of the runtime's inline
+# kernels are the ones the linker keeps.
+set(dsarl_vcan_kernel_dir ${CMAKE_BINARY_DIR}/generated/dsarl_test_kernel_dsarl_q16)
+set_source_files_properties(vcan/unsanitized_kernel.cpp PROPERTIES
+  OBJECT_DEPENDS ${dsarl_vcan_kernel_dir}/dsarl_invisible_q16.cpp
+  COMPILE_OPTIONS "-fno-exceptions;-fno-rtti;$<$<BOOL:${DSARL_SANITIZE}>:-fno-sanitize=all>")
 foreach(program firmware plant)
   add_executable(dsarl_vcan_${program} ${CMAKE_SOURCE_DIR}/host_tools/src/${program}_main.cpp
-    ${CMAKE_SOURCE_DIR}/host_tools/src/process_kernel.cpp)
-  target_include_directories(dsarl_vcan_${program} PRIVATE ${CMAKE_SOURCE_DIR}/host_tools/src)
-  target_link_libraries(dsarl_vcan_${program} PRIVATE dsarl_tools dsarl_codegen dsarl_test_kernel_dsarl_q16 CLI11::CLI11)
+    ${CMAKE_SOURCE_DIR}/host_tools/src/process_kernel.cpp vcan/unsanitized_kernel.cpp)
+  target_include_directories(dsarl_vcan_${program} PRIVATE ${CMAKE_SOURCE_DIR}/host_tools/src ${dsarl_vcan_kernel_dir})
+  target_link_libraries(dsarl_vcan_${program} PRIVATE dsarl_tools dsarl_codegen dsarl_runtime CLI11::CLI11)
+  add_dependencies(dsarl_vcan_${program} dsarl_test_kernel_dsarl_q16)
   target_compile_definitions(dsarl_vcan_${program} PRIVATE DSARL_GENERATED_KERNEL_HEADER="dsarl_invisible_q16.hpp"
     DSARL_GENERATED_KERNEL_NAMESPACE=dsarl_generated::dsarl_invisible_q16 DSARL_GENERATED_KERNEL_NAME="dsarl_invisible_q16")
   dsarl_warnings(dsarl_vcan_${program})
