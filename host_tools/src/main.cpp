@@ -371,7 +371,7 @@ int main(int argc, char** argv) {
   WorldArgs train_world;
   std::string train_policy = "dsarl", train_out, train_schedule, train_checkpoint, train_lookahead = "constant_velocity";
   std::uint64_t train_seed = 0;
-  bool train_resume = false, train_stop = false, train_quiet = false, train_no_map = false;
+  bool train_resume = false, train_stop = false, train_quiet = false, train_no_map = false, train_keep_best = false;
   int train_threads = 1;
   double train_max_minutes = 0.0;
   trainc->add_option("--policy", train_policy, "value network: cadrl, lstm_rl, sarl, dsarl")
@@ -393,6 +393,9 @@ int main(int argc, char** argv) {
   trainc->add_option("--max-minutes", train_max_minutes, "stop with a checkpoint at the first IL epoch or RL episode boundary after this long (0: no limit)")
       ->check(CLI::Range(0.0, 1e6));
   trainc->add_flag("--quiet", train_quiet, "no progress line");
+  trainc->add_flag("--keep-best", train_keep_best,
+                   "write the weights of the validation with the highest reward (RL episode 0: the imitation policy), "
+                   "not the last; may be given when resuming");
   int train_stop_at = 0;
   trainc->add_option("--stop-at-episode", train_stop_at, "stop with a checkpoint once this many RL episodes are done (0: run to the end)")
       ->check(CLI::Range(0, 100000000));
@@ -564,11 +567,16 @@ int main(int argc, char** argv) {
       to.progress = !train_quiet;
       to.max_seconds = train_max_minutes * 60.0;
       to.stop_at_rl_episode = train_stop_at;
+      to.keep_best = train_keep_best;
       const dsarl::trainer::TrainResult r = dsarl::trainer::train(to);
       dsarl::model::save_model(train_out, r.model);
-      std::printf("%s %s: IL loss %.5f -> %.5f, RL episodes %d, %.0f s in all; wrote %s%s\n", train_policy.c_str(),
+      std::string from;
+      if (r.weights_from_rl_episode != r.rl_episodes_done) {
+        from = " (weights of RL episode " + std::to_string(r.weights_from_rl_episode) + ", the best validation)";
+      }
+      std::printf("%s %s: IL loss %.5f -> %.5f, RL episodes %d, %.0f s in all; wrote %s%s%s\n", train_policy.c_str(),
                   r.finished ? "finished" : "stopped early", r.first_il_loss, r.last_il_loss, r.rl_episodes_done,
-                  r.wall_seconds, train_out.c_str(), r.finished ? "" : " (partial: rerun with --resume)");
+                  r.wall_seconds, train_out.c_str(), from.c_str(), r.finished ? "" : " (partial: rerun with --resume)");
       return 0;
 #else
       std::fprintf(stderr, "dsarl: error: train: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");

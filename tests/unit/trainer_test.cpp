@@ -56,6 +56,72 @@ TEST(Trainer, TinyRunLearnsAndWritesALoadableModel) {
   }
 }
 
+bool same_tensors(const model::Model& a, const model::Model& b) {
+  if (a.tensors.size() != b.tensors.size()) return false;
+  for (const auto& [name, t] : a.tensors) {
+    const auto it = b.tensors.find(name);
+    if (it == b.tensors.end() || it->second.shape != t.shape || it->second.data != t.data) return false;
+  }
+  return true;
+}
+
+// keep_best: the weights written are those of the validation with the highest
+// reward (the earliest on a tie), exactly: the same run stopped at that
+// episode writes the same parameters. The best validation's weights live in
+// the checkpoint, so a run split by a resume keeps them too.
+TEST(Trainer, KeepBestWritesTheBestValidationsWeights) {
+  const std::string out = temp_path("best.json");
+  TrainOptions o = tiny(model::PolicyKind::kCadrl, out);
+  o.schedule.rl_episodes = 8;
+  o.schedule.evaluation_interval = 2;
+  o.schedule.val_cases = 6;
+  o.keep_best = true;
+  TrainOptions first = o;
+  first.stop_at_rl_episode = 3;
+  EXPECT_FALSE(train(first).finished);
+  TrainOptions second = o;
+  second.resume = true;
+  const TrainResult best = train(second);
+  ASSERT_TRUE(best.finished);
+
+  const nlohmann::json notes = nlohmann::json::parse(best.model.provenance.notes);
+  const nlohmann::json& history = notes.at("validation");
+  ASSERT_EQ(history.size(), 5u);  // RL episodes 0, 2, 4, 6 and 8
+  int expected = -1;
+  double top = 0.0;
+  for (const auto& v : history) {
+    if (expected < 0 || v.at("reward").get<double>() > top) {
+      expected = v.at("rl_episode").get<int>();
+      top = v.at("reward").get<double>();
+    }
+  }
+  EXPECT_EQ(best.weights_from_rl_episode, expected);
+  EXPECT_EQ(notes.at("weights_from").at("validation").at("rl_episode").get<int>(), expected);
+
+  // stop_at_rl_episode 0 means no limit: the imitation policy is a run with no RL.
+  TrainOptions plain = tiny(model::PolicyKind::kCadrl, temp_path("plain.json"));
+  plain.schedule = o.schedule;
+  if (expected == 0) {
+    plain.schedule.rl_episodes = 0;
+  } else {
+    plain.stop_at_rl_episode = expected;
+  }
+  const TrainResult at = train(plain);
+  EXPECT_EQ(at.weights_from_rl_episode, expected);
+  EXPECT_TRUE(same_tensors(best.model, at.model)) << "weights of RL episode " << expected;
+  if (expected != 8) {  // and they are not the last weights
+    TrainOptions last = tiny(model::PolicyKind::kCadrl, temp_path("last.json"));
+    last.schedule = o.schedule;
+    const TrainResult end = train(last);
+    EXPECT_EQ(end.weights_from_rl_episode, 8);
+    EXPECT_FALSE(same_tensors(best.model, end.model));
+  }
+  for (const std::string& f : {out, temp_path("plain.json"), temp_path("last.json")}) {
+    std::filesystem::remove(f);
+    std::filesystem::remove(f + ".ckpt");
+  }
+}
+
 TEST(Trainer, BadConfigsAreClearErrors) {
   TrainOptions o = tiny(model::PolicyKind::kSarl, "");
   EXPECT_THROW(train(o), sim::ConfigError);

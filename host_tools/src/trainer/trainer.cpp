@@ -249,7 +249,14 @@ class Trainer {
   }
 
   TrainResult finish(TrainResult& r) {
-    net_.store_into(model_);
+    const bool from_best = o_.keep_best && !best_.is_null();
+    if (from_best) {
+      TorchValueNet best(model_);
+      copy_parameters(best_params_, best);
+      best.store_into(model_);
+    } else {
+      net_.store_into(model_);
+    }
     model_.provenance.source = "trained";
     model_.provenance.trainer_version = "dsarl 0.1.0";
     model_.provenance.seed = o_.seed;
@@ -261,12 +268,15 @@ class Trainer {
                   {"il_losses", il_losses_},
                   {"validation", history_},
                   {"rl_episodes_done", rl_episode_},
+                  {"weights_from", from_best ? json{{"selected", "best validation reward"}, {"validation", best_}}
+                                             : json{{"selected", "last"}, {"rl_episode", rl_episode_}}},
                   {"openblas_core", openblas_core_name()},
                   {"finished", r.finished}};
     model_.provenance.notes = notes.dump();
     r.model = model_;
     r.il_episodes_done = il_done_ ? s_.il_episodes : 0;
     r.rl_episodes_done = rl_episode_;
+    r.weights_from_rl_episode = from_best ? best_.at("rl_episode").get<int>() : rl_episode_;
     r.wall_seconds = model_.provenance.wall_seconds;
     r.first_il_loss = first_il_loss_;
     r.last_il_loss = last_il_loss_;
@@ -419,6 +429,23 @@ class Trainer {
     return true;
   }
 
+  // A validation, recorded; the best one's weights are kept (keep_best).
+  void validate() {
+    history_.push_back(validate_now());
+    const json& v = history_.back();
+    if (best_.is_null() || v.at("reward").get<double>() > best_.at("reward").get<double>()) {
+      best_ = v;
+      best_params_.clear();
+      for (const auto& p : net_.parameters()) best_params_.push_back(p.detach().clone());
+    }
+  }
+
+  static void copy_parameters(const std::vector<torch::Tensor>& from, TorchValueNet& to) {
+    torch::NoGradGuard no_grad;
+    auto params = to.parameters();
+    for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(from.at(i));
+  }
+
   json validate_now() {
     acting_->sync(net_);
     model::ValuePolicy policy(model_, acting_);
@@ -513,7 +540,7 @@ class Trainer {
     while (rl_episode_ < s_.rl_episodes) {
       if (out_of_time() || (o_.stop_at_rl_episode > 0 && rl_episode_ >= o_.stop_at_rl_episode)) return false;
       const double eps = epsilon_at(rl_episode_);
-      if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) history_.push_back(validate_now());
+      if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) validate();
       policy.set_exploration(true, eps);
       const double episode_start = elapsed();
       // Train cases continue after the IL ones (CrowdNav's shared counter).
@@ -540,7 +567,7 @@ class Trainer {
       progress.update(static_cast<unsigned>(rl_episode_), extra);
     }
     progress.finish();
-    if (s_.val_cases > 0) history_.push_back(validate_now());
+    if (s_.val_cases > 0) validate();
     save_checkpoint();
     return true;
   }
@@ -549,6 +576,7 @@ class Trainer {
     torch::serialize::OutputArchive a;
     for (const auto& [name, p] : net_.named_parameters()) a.write("model." + name, p.detach());
     for (const auto& [name, p] : target_.named_parameters()) a.write("target." + name, p.detach());
+    for (std::size_t i = 0; i < best_params_.size(); ++i) a.write("best." + std::to_string(i), best_params_[i]);
     auto& bufs = sgd_.buffers();
     for (std::size_t i = 0; i < bufs.size(); ++i) a.write("momentum." + std::to_string(i), bufs[i]);
     // Only the filled part of the replay memory (a fresh one is mostly zeros).
@@ -568,6 +596,7 @@ class Trainer {
                        {"first_il_loss", first_il_loss_},
                        {"last_il_loss", last_il_loss_},
                        {"history", history_},
+                       {"best", best_},
                        {"recent", recent_},
                        {"rng", rng.str()},
                        {"options", options_json()}};
@@ -636,6 +665,20 @@ class Trainer {
     first_il_loss_ = meta.at("first_il_loss").get<double>();
     last_il_loss_ = meta.at("last_il_loss").get<double>();
     history_ = meta.at("history");
+    best_ = meta.value("best", json());
+    if (!best_.is_null()) {
+      if (!best_.is_object() || !best_.contains("reward")) {
+        throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (best validation)");
+      }
+      best_params_.clear();
+      for (const auto& p : net_.parameters()) {
+        torch::Tensor t = read("best." + std::to_string(best_params_.size()));
+        if (!t.sizes().equals(p.sizes())) {
+          throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (best weights' shapes)");
+        }
+        best_params_.push_back(t);
+      }
+    }
     recent_ = meta.at("recent").get<std::vector<int>>();
     std::istringstream rng(meta.at("rng").get<std::string>());
     rng >> gen_;
@@ -680,6 +723,8 @@ class Trainer {
   long long rl_timed_ = 0;
   double first_il_loss_ = 0.0, last_il_loss_ = 0.0;
   json history_ = json::array();
+  json best_;                              // the best validation so far (null: none with weights)
+  std::vector<torch::Tensor> best_params_;  // net_'s parameters at that validation
   std::vector<int> recent_;
   std::chrono::steady_clock::time_point start_;
 };

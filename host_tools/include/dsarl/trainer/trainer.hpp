@@ -59,6 +59,12 @@ struct TrainOptions {
   // Stop (with a checkpoint) once this many RL episodes are done in all, 0: no
   // limit. Lets a run be split at a chosen point (tests, session budgets).
   int stop_at_rl_episode = 0;
+  // Write the weights of the best validation (highest validation reward, the
+  // earliest on a tie; RL episode 0 is the imitation policy) instead of the
+  // last ones. The trainer always keeps the best validation's weights, in
+  // its checkpoints too, so this can be chosen when resuming; validations
+  // from a checkpoint that predates this have no weights and do not count.
+  bool keep_best = false;
 };
 
 struct TrainResult {
@@ -66,6 +72,7 @@ struct TrainResult {
   bool finished = false;  // false: stopped at max_seconds, resume to continue
   int il_episodes_done = 0;
   int rl_episodes_done = 0;
+  int weights_from_rl_episode = 0;  // the RL episode whose weights were written (keep_best: the best validation's)
   double wall_seconds = 0.0;  // over all invocations
   double first_il_loss = 0.0, last_il_loss = 0.0;  // mean loss of the first and last IL epochs
   // Throughput of this invocation (wall clock): one IL epoch over the
