@@ -202,6 +202,7 @@ class Trainer {
                                    o.lookahead, o.seed)),
         net_(model_),
         target_(model_),
+        best_net_(model_),
         sgd_(net_.parameters()),
         acting_(std::make_shared<SyncedFloatValue>(model_)),
         target_value_(std::make_shared<SyncedFloatValue>(model_)),
@@ -250,13 +251,7 @@ class Trainer {
 
   TrainResult finish(TrainResult& r) {
     const bool from_best = o_.keep_best && !best_.is_null();
-    if (from_best) {
-      TorchValueNet best(model_);
-      copy_parameters(best_params_, best);
-      best.store_into(model_);
-    } else {
-      net_.store_into(model_);
-    }
+    (from_best ? best_net_ : net_).store_into(model_);
     model_.provenance.source = "trained";
     model_.provenance.trainer_version = "dsarl 0.1.0";
     model_.provenance.seed = o_.seed;
@@ -435,15 +430,8 @@ class Trainer {
     const json& v = history_.back();
     if (best_.is_null() || v.at("reward").get<double>() > best_.at("reward").get<double>()) {
       best_ = v;
-      best_params_.clear();
-      for (const auto& p : net_.parameters()) best_params_.push_back(p.detach().clone());
+      best_net_.copy_from(net_);
     }
-  }
-
-  static void copy_parameters(const std::vector<torch::Tensor>& from, TorchValueNet& to) {
-    torch::NoGradGuard no_grad;
-    auto params = to.parameters();
-    for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(from.at(i));
   }
 
   json validate_now() {
@@ -576,7 +564,10 @@ class Trainer {
     torch::serialize::OutputArchive a;
     for (const auto& [name, p] : net_.named_parameters()) a.write("model." + name, p.detach());
     for (const auto& [name, p] : target_.named_parameters()) a.write("target." + name, p.detach());
-    for (std::size_t i = 0; i < best_params_.size(); ++i) a.write("best." + std::to_string(i), best_params_[i]);
+    if (!best_.is_null()) {
+      const std::vector<torch::Tensor> best = best_net_.parameters();
+      for (std::size_t i = 0; i < best.size(); ++i) a.write("best." + std::to_string(i), best[i].detach());
+    }
     auto& bufs = sgd_.buffers();
     for (std::size_t i = 0; i < bufs.size(); ++i) a.write("momentum." + std::to_string(i), bufs[i]);
     // Only the filled part of the replay memory (a fresh one is mostly zeros).
@@ -670,13 +661,13 @@ class Trainer {
       if (!best_.is_object() || !best_.contains("reward")) {
         throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (best validation)");
       }
-      best_params_.clear();
-      for (const auto& p : net_.parameters()) {
-        torch::Tensor t = read("best." + std::to_string(best_params_.size()));
-        if (!t.sizes().equals(p.sizes())) {
+      const std::vector<torch::Tensor> best = best_net_.parameters();
+      for (std::size_t i = 0; i < best.size(); ++i) {
+        const torch::Tensor t = read("best." + std::to_string(i));
+        if (!t.sizes().equals(best[i].sizes())) {
           throw ConfigError("--resume: checkpoint " + checkpoint_ + " is inconsistent (best weights' shapes)");
         }
-        best_params_.push_back(t);
+        best[i].copy_(t);
       }
     }
     recent_ = meta.at("recent").get<std::vector<int>>();
@@ -702,6 +693,7 @@ class Trainer {
   Schedule s_;
   model::Model model_;
   TorchValueNet net_, target_;
+  TorchValueNet best_net_;  // net_ at the best validation (best_), when there is one
   Sgd sgd_;
   std::shared_ptr<SyncedFloatValue> acting_, target_value_;
   sim::CrowdWorld world_;
@@ -723,8 +715,7 @@ class Trainer {
   long long rl_timed_ = 0;
   double first_il_loss_ = 0.0, last_il_loss_ = 0.0;
   json history_ = json::array();
-  json best_;                              // the best validation so far (null: none with weights)
-  std::vector<torch::Tensor> best_params_;  // net_'s parameters at that validation
+  json best_;  // the best validation so far (null: none with weights)
   std::vector<int> recent_;
   std::chrono::steady_clock::time_point start_;
 };
