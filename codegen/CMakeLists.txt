@@ -8,6 +8,7 @@ add_library(dsarl_codegen
   src/fixed_engine.cpp
   src/float_kernel.cpp
   src/compare.cpp
+  src/int16_choice.cpp
   src/recorded_observations.cpp
   src/stack_bound.cpp
   src/target_stack.cpp)
@@ -19,6 +20,18 @@ target_include_directories(dsarl_codegen PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/con
 target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
 dsarl_warnings(dsarl_codegen)
 
+# dsarl_codegen_layer_args(<precision> <out var>): the kernels built for
+# tests, benchmarks and the Cortex-M images are q8w16 with int8 weights in
+# every layer (`--int16-layers none`), the build with the most int8 arithmetic
+# to test and measure; `dsarl codegen`'s own default chooses int16 layers.
+function(dsarl_codegen_layer_args precision out)
+  if(precision STREQUAL "q8w16")
+    set(${out} --int16-layers none PARENT_SCOPE)
+  else()
+    set(${out} "" PARENT_SCOPE)
+  endif()
+endfunction()
+
 # dsarl_generated_kernel(<target> WEIGHTS <file> PRECISION <q16|q8w16|float> [NAME <id>] [EPISODES <n>])
 # Runs `dsarl codegen` at build time and builds the generated C++ as a static
 # library <target>, which tests and benchmarks link. The output lives in the
@@ -29,10 +42,11 @@ function(dsarl_generated_kernel target)
     set(G_EPISODES 5)
   endif()
   set(dir ${CMAKE_BINARY_DIR}/generated/${target})
+  dsarl_codegen_layer_args(${G_PRECISION} layer_args)
   add_custom_command(
     OUTPUT ${dir}/${G_NAME}.cpp ${dir}/${G_NAME}.hpp ${dir}/${G_NAME}_report.md
     COMMAND dsarl codegen ${G_WEIGHTS} --out ${dir} --precision ${G_PRECISION} --name ${G_NAME}
-            --calibration-episodes ${G_EPISODES} --no-stack-bound --quiet
+            --calibration-episodes ${G_EPISODES} ${layer_args} --no-stack-bound --quiet
     DEPENDS dsarl ${G_WEIGHTS}
     COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
     VERBATIM)

@@ -1,6 +1,9 @@
 #include "dsarl/codegen/compare.hpp"
 
 #include <cmath>
+#include <utility>
+
+#include "dsarl/codegen/int16_choice.hpp"
 
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/runtime/fixed_lookahead.hpp"
@@ -9,8 +12,20 @@
 namespace dsarl::codegen {
 
 std::shared_ptr<const QuantizedPolicy> quantize_in_memory(const model::Model& m, Precision precision,
-                                                         const CalibrationOptions& calibration, int max_humans) {
-  const Calibration c = calibrate(m, calibration);
+                                                         const CalibrationOptions& calibration, int max_humans,
+                                                         const std::function<void(std::uint32_t, std::uint32_t)>& progress,
+                                                         const std::function<void(const Int16Trial&)>& on_trial) {
+  check_int16_layers(m, calibration.int16_layers);  // a typo costs no calibration run
+  if (precision == Precision::kQ8W16 && calibration.choose_int16_layers && !calibration.int16_layers.empty()) {
+    throw CodegenError("q8w16: int16 layers given and to be chosen: give them or choose them (choose_int16_layers)");
+  }
+  Calibration c = calibrate(m, calibration, progress);
+  if (precision == Precision::kQ8W16 && c.options.choose_int16_layers) {
+    Int16Choice choice = choose_int16_layers(m, c, max_humans, c.options.int16_target, on_trial);
+    c.options.int16_layers = choice.int16_layers;
+    c.options.choose_int16_layers = false;
+    c.int16_trials = std::move(choice.trials);
+  }
   return quantize(m, precision, c, max_humans);
 }
 

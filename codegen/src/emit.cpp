@@ -349,6 +349,14 @@ std::string stack_report_text(const TargetStack& stack, std::int64_t board_works
   return o.str();
 }
 
+namespace {
+std::string join(const std::vector<std::string>& parts, const char* sep) {
+  std::string out;
+  for (std::size_t k = 0; k < parts.size(); ++k) out += (k ? sep : "") + parts[k];
+  return out;
+}
+}  // namespace
+
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
   const Footprint f = footprint(qp);
   const Calibration& c = qp.calibration;
@@ -363,10 +371,13 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << " candidate actions, " << c.ranges.rows << " human rows; activation formats cover " << c.options.headroom
     << " x the largest value seen per channel (at least " << c.options.channel_floor << " of the tensor's), input formats "
     << c.options.input_headroom << " x.\n";
-  if (qp.precision == Precision::kQ8W16 && !c.options.int16_layers.empty()) {
-    o << "- int16 weights kept in:";
-    for (const std::string& n : c.options.int16_layers) o << " " << n;
-    o << " (`--int16-layers`); every other layer has int8 weights.\n";
+  if (qp.precision == Precision::kQ8W16 && !c.int16_trials.empty()) {
+    o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
+      << ", chosen on the calibration decisions: the fewest MLPs in int16 whose build takes the float policy's action in at least "
+      << c.options.int16_target << " of them (`--int16-layers auto`, `--int16-target`; table below). Every other layer has int8 weights.\n";
+  } else if (qp.precision == Precision::kQ8W16) {
+    o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
+      << " (`--int16-layers`, as given); every other layer has int8 weights.\n";
   }
   o
     << "- Rounding: round half up everywhere (qmath.hpp); int16 activations saturate to [-32767, 32767].\n\n"
@@ -377,6 +388,18 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
       << r.weight_scale_min << " .. " << r.weight_scale_max << " | " << r.out_format << (r.relu ? " ReLU" : "") << " | "
       << r.out_scale_min << " .. " << r.out_scale_max << " | 2^" << std::fixed << std::setprecision(1) << r.accumulator_bound_log2 << std::defaultfloat
       << (r.int32_accumulate ? " (int32)" : " (int64)") << " | " << r.saturated_weights << " |\n";
+  }
+  if (!c.int16_trials.empty()) {
+    o << "\n## int16 layers: the builds measured on the calibration decisions\n\n"
+      << "| int16 weights in | Decisions | Same action as float | Mean \\|value error\\| | Weights in int8 |\n|---|---|---|---|---|\n";
+    for (const Int16Trial& t : c.int16_trials) {
+      const bool chosen = t.int16_layers == c.options.int16_layers;
+      o << "| " << (t.int16_layers.empty() ? "none" : join(t.int16_layers, ", ")) << (chosen ? " (chosen)" : "") << " | "
+        << t.decisions << " | " << std::fixed << std::setprecision(4) << t.agreement << " | " << std::setprecision(6)
+        << t.mean_value_error << " | " << std::setprecision(1)
+        << 100.0 * static_cast<double>(t.int8_weights) / static_cast<double>(std::max(t.weights, 1LL)) << "% |\n"
+        << std::defaultfloat;
+    }
   }
   o << "\nAttention logit scale " << qp.alpha_scale;
   if (qp.beta_scale > 0) o << ", attention2 logit scale " << qp.beta_scale;
@@ -412,6 +435,14 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
                       {"episodes", c.options.episodes}, {"headroom", c.options.headroom}, {"channel_floor", c.options.channel_floor}, {"input_headroom", c.options.input_headroom}, {"int16_layers", c.options.int16_layers}, {"decisions", c.decisions},
                       {"actions", c.ranges.actions}, {"rows", c.ranges.rows}, {"input_max", c.ranges.input_max},
                       {"tensor_max", c.ranges.max_abs}};
+  if (!c.int16_trials.empty()) {
+    nlohmann::json trials = nlohmann::json::array();
+    for (const Int16Trial& t : c.int16_trials) {
+      trials.push_back({{"int16_layers", t.int16_layers}, {"decisions", t.decisions}, {"agreement", t.agreement},
+                        {"mean_value_error", t.mean_value_error}, {"int8_weights", t.int8_weights}, {"weights", t.weights}});
+    }
+    j["calibration"]["int16_choice"] = {{"target", c.options.int16_target}, {"trials", trials}};
+  }
   for (const LayerReport& r : qp.report) {
     j["layers"].push_back({{"name", r.name}, {"in", r.in}, {"out", r.out}, {"weight_type", r.weight_type},
                            {"weight_scale_min", r.weight_scale_min}, {"weight_scale_max", r.weight_scale_max},

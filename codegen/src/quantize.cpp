@@ -316,6 +316,9 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   }
 
   check_int16_layers(m, cal.options.int16_layers);
+  if (precision == Precision::kQ8W16 && cal.options.choose_int16_layers) {
+    throw CodegenError("q8w16: the int16 layers are to be chosen from calibration first (quantize_in_memory)");
+  }
   auto qp = std::make_unique<QuantizedPolicy>();
   qp->precision = precision;
   qp->kind = a.kind;

@@ -152,6 +152,62 @@ void print_progress(const char* what, std::uint32_t done, std::uint32_t total, b
   if (done == total) std::fprintf(stderr, "\n");
 }
 
+// --int16-layers and --int16-target, the same for eval, codegen and compare.
+struct Int16Args {
+  std::vector<std::string> layers;
+  CLI::Option* target = nullptr;
+};
+
+void add_int16_options(CLI::App* app, Int16Args& a, dsarl::codegen::CalibrationOptions& cal) {
+  app->add_option("--int16-layers", a.layers,
+                  "q8w16: the MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated; auto (the "
+                  "default): chosen on the calibration episodes, the fewest MLPs whose build reaches --int16-target; "
+                  "none: int8 weights everywhere (README, Quantization)")
+      ->delimiter(',');
+  a.target = app->add_option("--int16-target", cal.int16_target,
+                             "q8w16 with --int16-layers auto: the share of the calibration decisions in which the "
+                             "build must take the float policy's action")
+                 ->check(CLI::Range(0.0, 1.0))
+                 ->capture_default_str();
+}
+
+// Sets `cal` from the options; `q8w16` says whether the command builds a
+// q8w16 engine, `only` how to say which options need one.
+void apply_int16_options(const Int16Args& a, bool q8w16, const std::string& only, dsarl::codegen::CalibrationOptions& cal) {
+  if (!q8w16 && !a.layers.empty()) throw std::invalid_argument("--int16-layers: " + only);
+  if (!q8w16 && a.target->count() > 0) throw std::invalid_argument("--int16-target: " + only);
+  const bool keyword = a.layers.size() == 1 && (a.layers[0] == "auto" || a.layers[0] == "none");
+  for (const std::string& l : a.layers) {
+    if (!keyword && (l == "auto" || l == "none")) {
+      throw std::invalid_argument("--int16-layers: '" + l + "' stands alone, not among layer names");
+    }
+  }
+  cal.choose_int16_layers = a.layers.empty() || a.layers[0] == "auto";
+  cal.int16_layers = keyword ? std::vector<std::string>{} : a.layers;
+  if (!cal.choose_int16_layers && a.target->count() > 0) {
+    throw std::invalid_argument("--int16-target: applies to --int16-layers auto only");
+  }
+}
+
+// Calibrated and quantized exactly as `dsarl codegen` does, with progress on
+// stderr: the calibration episodes, then any q8w16 build measured while
+// choosing its int16 layers.
+std::shared_ptr<const dsarl::codegen::QuantizedPolicy> quantized_tables(const dsarl::model::Model& m,
+                                                                       const std::string& precision,
+                                                                       const dsarl::codegen::CalibrationOptions& cal,
+                                                                       int max_humans, bool quiet) {
+  return dsarl::codegen::quantize_in_memory(
+      m, dsarl::codegen::parse_precision(precision), cal, max_humans,
+      [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); },
+      [&](const dsarl::codegen::Int16Trial& t) {
+        if (quiet) return;
+        std::string layers;
+        for (const std::string& n : t.int16_layers) layers += (layers.empty() ? "" : ",") + n;
+        std::fprintf(stderr, "[int16 layers] %s: same action as float in %.4f of %lld calibration decisions\n",
+                     layers.empty() ? "none" : layers.c_str(), t.agreement, t.decisions);
+      });
+}
+
 // The engine a generated kernel of `precision` runs, over in-memory tables:
 // q16/q8w16 quantized exactly as `dsarl codegen` would (same calibration),
 // running the hoisted engine; float32 the float engine on the tensors.
@@ -161,12 +217,7 @@ std::shared_ptr<dsarl::codegen::DecisionEngine> kernel_engine(const dsarl::model
   if (precision == "float32") {  // the float kernel: no calibration
     return dsarl::codegen::make_float_engine(dsarl::codegen::float_tables(m, max_humans));
   }
-  const dsarl::codegen::Precision p = dsarl::codegen::parse_precision(precision);
-  dsarl::codegen::check_int16_layers(m, cal.int16_layers);
-  const dsarl::codegen::Calibration c = dsarl::codegen::calibrate(
-      m, cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); });
-  std::shared_ptr<const dsarl::codegen::QuantizedPolicy> tables = dsarl::codegen::quantize(m, p, c, max_humans);
-  return dsarl::codegen::make_engine(tables, dsarl::codegen::EngineKind::kHoisted);
+  return dsarl::codegen::make_engine(quantized_tables(m, precision, cal, max_humans, quiet), dsarl::codegen::EngineKind::kHoisted);
 }
 
 // Lets a shared engine back a FixedRobotPolicy (which owns its engine).
@@ -255,7 +306,8 @@ int main(int argc, char** argv) {
   eval->add_option("--channel-floor", eval_cal.channel_floor, "fixed-point engines: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  eval->add_option("--int16-layers", eval_cal.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
+  Int16Args eval_int16;
+  add_int16_options(eval, eval_int16, eval_cal);
 
   // fil
   const auto filc = dsarl::tools::add_fil_command(app);
@@ -306,7 +358,8 @@ int main(int argc, char** argv) {
   codegenc->add_option("--channel-floor", cg_cal.channel_floor, "fixed point: no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  codegenc->add_option("--int16-layers", cg_cal.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
+  Int16Args cg_int16;
+  add_int16_options(codegenc, cg_int16, cg_cal);
   codegenc->add_flag("--no-stack-bound", cg_no_stack_bound,
                      "skip the report's worst-case stack of decide() on Cortex-M4 (by default the kernel is compiled "
                      "with arm-none-eabi-g++, when installed, and its call graph bounded)");
@@ -340,7 +393,8 @@ int main(int argc, char** argv) {
   comparec->add_option("--channel-floor", cmp.calibration.channel_floor, "no channel's format covers less than this fraction of its tensor's largest value (x headroom)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  comparec->add_option("--int16-layers", cmp.calibration.int16_layers, "q8w16: MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated (README, Quantization: which ones matter)")->delimiter(',');
+  Int16Args cmp_int16;
+  add_int16_options(comparec, cmp_int16, cmp.calibration);
   comparec->add_option("--exploration", cmp.calibration.exploration, "calibration: probability of a random action")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
@@ -470,9 +524,7 @@ int main(int argc, char** argv) {
   try {
     if (dsarl::tools::fil_command_parsed(*filc)) return dsarl::tools::run_fil_command(*filc);
     if (eval->parsed()) {
-      if (!eval_cal.int16_layers.empty() && eval_engine != "q8w16") {
-        throw std::invalid_argument("--int16-layers: applies to --engine q8w16 only");
-      }
+      apply_int16_options(eval_int16, eval_engine == "q8w16", "applies to --engine q8w16 only", eval_cal);
       eo.phase = dsarl::tools::parse_phase(eval_phase);
       eo.progress = !eval_quiet;
       dsarl::tools::validate_case_range(eo.phase, eo.first, eo.count);
@@ -595,9 +647,7 @@ int main(int argc, char** argv) {
 #endif
     }
     if (codegenc->parsed()) {
-      if (!cg_cal.int16_layers.empty() && cg_precision != "q8w16") {
-        throw std::invalid_argument("--int16-layers: applies to --precision q8w16 only");
-      }
+      apply_int16_options(cg_int16, cg_precision == "q8w16", "applies to --precision q8w16 only", cg_cal);
       const std::string bytes = dsarl::model::read_weights_file(cg_weights);  // one read: the model and its fingerprint
       const dsarl::model::Model m = dsarl::model::parse_model(bytes, cg_weights);
       dsarl::codegen::EmitOptions eopt;
@@ -626,17 +676,20 @@ int main(int argc, char** argv) {
         std::printf("%s: %s float32, %d actions, no calibration\n", eopt.name.c_str(), dsarl::model::to_string(ft->kind),
                     ft->policy.actions.count);
       } else {
-        const dsarl::codegen::Precision precision = dsarl::codegen::parse_precision(cg_precision);
-        dsarl::codegen::check_int16_layers(m, cg_cal.int16_layers);
-        const dsarl::codegen::Calibration cal = dsarl::codegen::calibrate(
-            m, cg_cal, [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, cg_quiet); });
-        const auto qp = dsarl::codegen::quantize(m, precision, cal, cg_max_humans);
+        const auto qp = quantized_tables(m, cg_precision, cg_cal, cg_max_humans, cg_quiet);
+        const dsarl::codegen::Calibration& cal = qp->calibration;
         bound_stack(dsarl::codegen::generated_header(*qp, eopt), dsarl::codegen::generated_source(*qp, eopt));
         files = dsarl::codegen::emit(*qp, eopt, cg_out);
         macs = dsarl::codegen::count_macs(*qp, 5);
         fp = dsarl::codegen::footprint(*qp);
         std::printf("%s: %s %s, %d actions, %u calibration decisions\n", eopt.name.c_str(), dsarl::model::to_string(qp->kind),
                     cg_precision.c_str(), qp->policy.actions.count, cal.decisions);
+        if (qp->precision == dsarl::codegen::Precision::kQ8W16) {
+          std::string layers;
+          for (const std::string& n : cal.options.int16_layers) layers += (layers.empty() ? "" : ", ") + n;
+          std::printf("int16 weights in: %s (%s)\n", layers.empty() ? "none" : layers.c_str(),
+                      cal.int16_trials.empty() ? "as given" : "chosen on the calibration decisions; the report lists the builds measured");
+        }
       }
       std::printf("MACs per decision with 5 humans: %lld naive, %lld executed (%.2fx fewer)\n",
                   static_cast<long long>(macs.naive), static_cast<long long>(macs.executed),
@@ -654,21 +707,26 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (comparec->parsed()) {
-      if (!cmp.calibration.int16_layers.empty() &&
-          std::find(cmp_engines.begin(), cmp_engines.end(), "q8w16") == cmp_engines.end()) {
-        throw std::invalid_argument("--int16-layers: applies to the q8w16 engine, which --engines leaves out");
-      }
+      apply_int16_options(cmp_int16, std::find(cmp_engines.begin(), cmp_engines.end(), "q8w16") != cmp_engines.end(),
+                          "applies to the q8w16 engine, which --engines leaves out", cmp.calibration);
       cmp.phase = dsarl::tools::parse_phase(cmp_phase);
       dsarl::tools::validate_case_range(cmp.phase, cmp.first, cmp.count);
       const dsarl::model::Model m = dsarl::model::load_model(cmp_weights);
       std::vector<std::pair<std::string, std::shared_ptr<dsarl::codegen::DecisionEngine>>> engines;
       for (const std::string& e : cmp_engines) {
-        std::string label = e;  // q8w16 names the layers it keeps in int16
-        if (e == "q8w16" && !cmp.calibration.int16_layers.empty()) {
-          for (std::size_t k = 0; k < cmp.calibration.int16_layers.size(); ++k) label += (k ? "," : " (int16: ") + cmp.calibration.int16_layers[k];
-          label += ")";
+        if (e == "float32") {
+          engines.emplace_back(e, kernel_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
+          continue;
         }
-        engines.emplace_back(label, kernel_engine(m, e, cmp.calibration, cmp.max_humans, cmp_quiet));
+        const auto tables = quantized_tables(m, e, cmp.calibration, cmp.max_humans, cmp_quiet);
+        std::string label = e;  // q8w16 names the layers it keeps in int16
+        const dsarl::codegen::CalibrationOptions& used = tables->calibration.options;
+        if (e == "q8w16") {
+          label += " (int16: ";
+          for (std::size_t k = 0; k < used.int16_layers.size(); ++k) label += (k ? "," : "") + used.int16_layers[k];
+          label += std::string(used.int16_layers.empty() ? "none" : "") + (tables->calibration.int16_trials.empty() ? ")" : ", chosen)");
+        }
+        engines.emplace_back(label, dsarl::codegen::make_engine(tables, dsarl::codegen::EngineKind::kHoisted));
       }
       const auto results = dsarl::codegen::compare_engines(
           m, engines, cmp, [&](std::uint32_t d, std::uint32_t t) { print_progress("compare", d, t, cmp_quiet); });

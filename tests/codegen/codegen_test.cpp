@@ -9,6 +9,7 @@
 #include <random>
 
 #include "dsarl/codegen/compare.hpp"
+#include "dsarl/codegen/int16_choice.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/codegen/float_graph.hpp"
 #include "dsarl/codegen/quantize.hpp"
@@ -119,6 +120,7 @@ TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
   codegen::CalibrationOptions co;
   co.episodes = 1;
   co.int16_layers = {"mlp2", "mlp3.0"};
+  co.choose_int16_layers = false;
   std::shared_ptr<const codegen::QuantizedPolicy> tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
   int wide = 0, narrow = 0;
   for (const codegen::LayerReport& r : tables->report) {
@@ -140,6 +142,60 @@ TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
     EXPECT_NE(what.find("'mlp3.1'"), std::string::npos) << what;
     EXPECT_NE(what.find("mlp3.0, mlp3.2"), std::string::npos) << what;
   }
+}
+
+// q8w16's default: the int16 MLPs chosen greedily on the calibration
+// decisions. Every build with fewer int16 MLPs than the choice fell short of
+// the target, the choice reached it (or holds every MLP), the tables keep
+// exactly the chosen MLPs in int16, and the recorded agreement is what
+// `dsarl compare` measures for those tables on the same cases.
+TEST(InMemoryEngine, Q8w16ChoosesItsInt16LayersOnTheCalibrationDecisions) {
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  codegen::CalibrationOptions co;
+  co.episodes = 2;
+  co.int16_target = 0.97;
+  std::vector<std::string> progress;
+  auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10, {},
+                                            [&](const codegen::Int16Trial& t) { progress.push_back(std::to_string(t.int16_layers.size())); });
+  const codegen::Calibration& c = tables->calibration;
+  ASSERT_FALSE(c.int16_trials.empty());
+  EXPECT_EQ(progress.size(), c.int16_trials.size());
+  const std::vector<std::string>& chosen = c.options.int16_layers;
+  const std::vector<std::string> mlps = codegen::weight_mlps(m);
+  EXPECT_EQ(mlps, (std::vector<std::string>{"mlp1", "mlp2", "attention", "attention2", "mlp3"}));
+  const codegen::Int16Trial* pick = nullptr;
+  for (const codegen::Int16Trial& t : c.int16_trials) {
+    EXPECT_GT(t.decisions, 50);
+    if (t.int16_layers == chosen) pick = &t;
+    if (t.int16_layers.size() < chosen.size()) {
+      EXPECT_LT(t.agreement, co.int16_target);
+    }
+  }
+  ASSERT_NE(pick, nullptr);
+  EXPECT_TRUE(pick->agreement >= co.int16_target || chosen.size() == mlps.size());
+  EXPECT_FALSE(chosen.empty());  // all-int8 agrees on about 0.88 of decisions
+  for (const codegen::LayerReport& r : tables->report) {
+    const std::string mlp = r.name.substr(0, r.name.find('.'));
+    const bool kept = std::find(chosen.begin(), chosen.end(), mlp) != chosen.end();
+    EXPECT_EQ(r.weight_type, kept ? "int16" : "int8") << r.name;
+  }
+  std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
+      {"q8w16", codegen::make_engine(tables, codegen::EngineKind::kHoisted)}};
+  codegen::CompareOptions opt;
+  opt.phase = co.phase;
+  opt.first = co.first_case;
+  opt.count = co.episodes;
+  const auto r = codegen::compare_engines(m, engines, opt);
+  EXPECT_EQ(r[0].decisions, pick->decisions);
+  EXPECT_DOUBLE_EQ(r[0].agreement(), pick->agreement);
+
+  // Given layers are taken as given; both at once, or a target outside [0, 1], are refused.
+  codegen::CalibrationOptions both = co;
+  both.int16_layers = {"mlp2"};
+  EXPECT_THROW(codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, both, 10), codegen::CodegenError);
+  codegen::CalibrationOptions bad = co;
+  bad.int16_target = 1.5;
+  EXPECT_THROW(codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, bad, 10), codegen::CodegenError);
 }
 
 TEST(InMemoryEngine, FollowsTheFloatPolicy) {

@@ -401,7 +401,7 @@ std::size_t files_in(const std::filesystem::path& dir) {
 TEST(CliCodegen, WritesKernelAndReport) {
   const auto dir = temp_dir() / "gen_ok";
   const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
-                       " --precision q8w16 --name my_sarl --calibration-episodes 2 --quiet");
+                       " --precision q8w16 --int16-layers none --name my_sarl --calibration-episodes 2 --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("MACs per decision"), std::string::npos) << r.output;
   for (const char* f : {"my_sarl.hpp", "my_sarl.cpp", "my_sarl_report.md", "my_sarl_report.json"}) {
@@ -594,6 +594,43 @@ TEST(CliCodegen, Int16LayersKeepTheNamedMlpInInt16) {
   EXPECT_FALSE(std::filesystem::exists(temp_dir() / "gen_mixed_bad" / "gen_mixed_bad.cpp"));
   expect_usage_error("compare --policy " + sarl + " --engines q16 --int16-layers mlp2 --cases 1", "--int16-layers");
   expect_usage_error("eval --policy " + sarl + " --engine q16 --int16-layers mlp2 --cases 1", "--int16-layers");
+}
+
+// q8w16's default (--int16-layers auto): the int16 MLPs are chosen on the
+// calibration decisions, said on stdout and listed, every build measured,
+// in both reports; the tables keep exactly those MLPs in int16.
+TEST(CliCodegen, Int16LayersAutoIsTheDefaultAndItsChoiceIsReported) {
+  const auto dir = temp_dir() / "gen_auto";
+  const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+                       " --precision q8w16 --int16-target 0.95 --name chosen --calibration-episodes 2 --no-stack-bound --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("chosen on the calibration decisions"), std::string::npos) << r.output;
+  std::ifstream report_in(dir / "chosen_report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  const nlohmann::json& choice = report["calibration"]["int16_choice"];
+  EXPECT_EQ(choice["target"], 0.95);
+  ASSERT_GE(choice["trials"].size(), 1u) << report["calibration"].dump();
+  EXPECT_EQ(choice["trials"][0]["int16_layers"], nlohmann::json::array());  // int8 everywhere first
+  const std::vector<std::string> chosen = report["calibration"]["int16_layers"];
+  bool listed = false;
+  for (const auto& t : choice["trials"]) listed = listed || t["int16_layers"] == nlohmann::json(chosen);
+  EXPECT_TRUE(listed) << choice.dump();
+  for (const auto& layer : report["layers"]) {
+    const std::string name = layer["name"];
+    const bool kept = std::find(chosen.begin(), chosen.end(), name.substr(0, name.find('.'))) != chosen.end();
+    EXPECT_EQ(layer["weight_type"], kept ? "int16" : "int8") << name;
+  }
+  std::ifstream md_in(dir / "chosen_report.md");
+  std::stringstream md;
+  md << md_in.rdbuf();
+  EXPECT_NE(md.str().find("(chosen) |"), std::string::npos) << md.str();
+
+  const std::string sarl = weights_file("sarl_invisible.json");
+  const std::string out = " --out " + (temp_dir() / "gen_auto_bad").string() + " --precision q8w16 --quiet";
+  expect_usage_error("codegen " + sarl + out + " --int16-layers auto,mlp2", "stands alone");
+  expect_usage_error("codegen " + sarl + out + " --int16-layers mlp2 --int16-target 0.9", "auto only");
+  expect_usage_error("codegen " + sarl + out + " --int16-target 1.5", "--int16-target");
+  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_auto_q16").string() + " --int16-target 0.9", "q8w16 only");
 }
 
 TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {

@@ -15,10 +15,11 @@ foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
   set(humans ${CMAKE_MATCH_2})
   set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
   set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
+  dsarl_codegen_layer_args(${precision} layer_args)
   add_custom_command(
     OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
     COMMAND dsarl codegen ${weights} --out ${dir} --precision ${precision} --name ${kernel} --max-humans ${humans}
-            --calibration-episodes 5 --quiet
+            --calibration-episodes 5 ${layer_args} --quiet
     DEPENDS dsarl ${weights}
     COMMENT "dsarl codegen ${kernel} (target)"
     VERBATIM)

@@ -15,9 +15,15 @@
 
 namespace dsarl::codegen {
 
-// Calibrates and quantizes `m` (what `dsarl codegen` does, in memory).
-std::shared_ptr<const QuantizedPolicy> quantize_in_memory(const model::Model& m, Precision precision,
-                                                         const CalibrationOptions& calibration, int max_humans);
+// Calibrates and quantizes `m`: what `dsarl codegen` does, in memory. For
+// q8w16 with calibration.choose_int16_layers, chooses the int16 MLPs first
+// (int16_choice.hpp; the result's calibration records every build measured).
+// `progress(done, total)` after each calibration episode, `on_trial` after
+// each build measured.
+std::shared_ptr<const QuantizedPolicy> quantize_in_memory(
+    const model::Model& m, Precision precision, const CalibrationOptions& calibration, int max_humans,
+    const std::function<void(std::uint32_t, std::uint32_t)>& progress = {},
+    const std::function<void(const Int16Trial&)>& on_trial = {});
 
 struct EngineAgreement {
   std::string engine;

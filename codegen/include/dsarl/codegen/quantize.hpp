@@ -49,12 +49,31 @@ struct CalibrationOptions {
   // change 12% of decisions; mlp1, mlp2 and mlp3 carry that error and the
   // attention MLPs barely any (docs/ARCHITECTURE.md, Quantization).
   std::vector<std::string> int16_layers;
+  // q8w16 only: instead of taking int16_layers as given, choose them on the
+  // calibration episodes (int16_choice.hpp): the fewest MLPs in int16 whose
+  // build takes the float policy's action in at least int16_target of the
+  // calibration decisions. quantize_in_memory() does the choosing.
+  bool choose_int16_layers = true;
+  double int16_target = 0.99;
+};
+
+// One q8w16 build measured while choosing its int16 MLPs.
+struct Int16Trial {
+  std::vector<std::string> int16_layers;
+  long long decisions = 0;
+  double agreement = 0.0;         // same action as the float policy
+  double mean_value_error = 0.0;  // mean |value| difference over (decision, action) pairs
+  long long int8_weights = 0, weights = 0;
 };
 
 struct Calibration {
   CalibrationOptions options;
   Ranges ranges;
   std::uint32_t decisions = 0;
+  // Every build measured when options.int16_layers was chosen, in the order
+  // measured (empty when the layers were given); the chosen one is the trial
+  // whose layers equal options.int16_layers.
+  std::vector<Int16Trial> int16_trials;
 };
 
 // Runs the float policy (constant-velocity lookahead, greedy) through
@@ -124,7 +143,9 @@ void check_supported(const model::Model& m, int max_humans);
 void check_int16_layers(const model::Model& m, const std::vector<std::string>& names);
 
 // Throws CodegenError naming the layer for unsupported architectures, shapes
-// the engines cannot hold, and out-of-range scales.
+// the engines cannot hold, and out-of-range scales. A q8w16 calibration must
+// have its int16 layers given (choose_int16_layers false): quantize_in_memory()
+// chooses them.
 std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision precision, const Calibration& calibration,
                                           int max_humans);
 
