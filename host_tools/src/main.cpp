@@ -161,8 +161,9 @@ struct Int16Args {
 void add_int16_options(CLI::App* app, Int16Args& a, dsarl::codegen::CalibrationOptions& cal) {
   app->add_option("--int16-layers", a.layers,
                   "q8w16: the MLPs (mlp2) or layers (mlp3.0) that keep int16 weights, comma-separated; auto (the "
-                  "default): chosen on the calibration episodes, the fewest MLPs whose build reaches --int16-target; "
-                  "none: int8 weights everywhere (README, Quantization)")
+                  "default): chosen on the calibration episodes, moving one MLP at a time to int16 (the one that "
+                  "agrees best) until the build reaches --int16-target; none: int8 weights everywhere (README, "
+                  "Quantization)")
       ->delimiter(',');
   a.target = app->add_option("--int16-target", cal.int16_target,
                              "q8w16 with --int16-layers auto: the share of the calibration decisions in which the "
@@ -341,7 +342,7 @@ int main(int argc, char** argv) {
   codegenc->add_option("weights", cg_weights, "weights file (SARL or DSARL)")->required()->check(CLI::ExistingFile);
   codegenc->add_option("--out", cg_out, "output directory for NAME.hpp, NAME.cpp, NAME_report.md and NAME_report.json")->required();
   codegenc->add_option("--precision", cg_precision,
-                       "q16 (int16 weights), q8w16 (int8 weights, int16 activations) or float (float32 weights and "
+                       "q16 (int16 weights), q8w16 (int8 weights where calibration allows, see --int16-layers; int16 activations) or float (float32 weights and "
                        "arithmetic, for boards with an FPU; no calibration)")
       ->check(CLI::IsMember({"q16", "q8w16", "float"}))
       ->capture_default_str();
