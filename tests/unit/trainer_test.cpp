@@ -1,6 +1,7 @@
 // A fresh, tiny training run end to end: the loss falls and the weights file
 // loads. (Checkpoint/resume equality runs the real program: cli_test.cpp.)
 #include <filesystem>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -120,6 +121,34 @@ TEST(Trainer, KeepBestWritesTheBestValidationsWeights) {
     std::filesystem::remove(f);
     std::filesystem::remove(f + ".ckpt");
   }
+}
+
+// A run stopped at a validation episode validates it before stopping (so
+// --keep-best can pick it), and the resumed run does not validate it again.
+TEST(Trainer, AStopAtAValidationEpisodeValidatesItOnce) {
+  const std::string out = temp_path("stop_at_validation.json");
+  TrainOptions o = tiny(model::PolicyKind::kCadrl, out);
+  o.schedule.rl_episodes = 4;
+  o.schedule.evaluation_interval = 2;
+  o.schedule.val_cases = 3;
+  TrainOptions first = o;
+  first.stop_at_rl_episode = 2;
+  const TrainResult stopped = train(first);
+  EXPECT_FALSE(stopped.finished);
+  auto episodes = [](const TrainResult& r) {
+    const nlohmann::json notes = nlohmann::json::parse(r.model.provenance.notes);
+    std::vector<int> e;
+    for (const auto& v : notes.at("validation")) e.push_back(v.at("rl_episode").get<int>());
+    return e;
+  };
+  EXPECT_EQ(episodes(stopped), (std::vector<int>{0, 2}));
+  TrainOptions second = o;
+  second.resume = true;
+  const TrainResult resumed = train(second);
+  ASSERT_TRUE(resumed.finished);
+  EXPECT_EQ(episodes(resumed), (std::vector<int>{0, 2, 4}));
+  std::filesystem::remove(out);
+  std::filesystem::remove(out + ".ckpt");
 }
 
 TEST(Trainer, BadConfigsAreClearErrors) {

@@ -424,6 +424,10 @@ class Trainer {
     return true;
   }
 
+  bool validated_at(int rl_episode) const {
+    return !history_.empty() && history_.back().at("rl_episode").get<int>() == rl_episode;
+  }
+
   // A validation, recorded; the best one's weights are kept (keep_best).
   void validate() {
     history_.push_back(validate_now());
@@ -526,9 +530,12 @@ class Trainer {
     acting_->sync(net_);
     target_value_->sync(target_);
     while (rl_episode_ < s_.rl_episodes) {
+      // Validation before the stop checks: a run stopped at a validation
+      // episode has that validation (for --keep-best), and its resumed run
+      // does not repeat it. Validation leaves the training state untouched.
+      if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0 && !validated_at(rl_episode_)) validate();
       if (out_of_time() || (o_.stop_at_rl_episode > 0 && rl_episode_ >= o_.stop_at_rl_episode)) return false;
       const double eps = epsilon_at(rl_episode_);
-      if (rl_episode_ % s_.evaluation_interval == 0 && s_.val_cases > 0) validate();
       policy.set_exploration(true, eps);
       const double episode_start = elapsed();
       // Train cases continue after the IL ones (CrowdNav's shared counter).
@@ -555,7 +562,7 @@ class Trainer {
       progress.update(static_cast<unsigned>(rl_episode_), extra);
     }
     progress.finish();
-    if (s_.val_cases > 0) validate();
+    if (s_.val_cases > 0 && !validated_at(rl_episode_)) validate();
     save_checkpoint();
     return true;
   }
