@@ -2,6 +2,7 @@
 
 #include <cxxabi.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -372,9 +373,19 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << " x the largest value seen per channel (at least " << c.options.channel_floor << " of the tensor's), input formats "
     << c.options.input_headroom << " x.\n";
   if (qp.precision == Precision::kQ8W16 && !c.int16_trials.empty()) {
+    double chosen_agreement = 0.0;
+    for (const Int16Trial& t : c.int16_trials) {
+      if (t.int16_layers == c.options.int16_layers) chosen_agreement = t.agreement;
+    }
     o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
-      << ", chosen on the calibration decisions: the fewest MLPs in int16 whose build takes the float policy's action in at least "
-      << c.options.int16_target << " of them (`--int16-layers auto`, `--int16-target`; table below). Every other layer has int8 weights.\n";
+      << ", chosen on the calibration decisions: MLPs moved to int16 one at a time, the one agreeing best first, until the build takes "
+         "the float policy's action in at least "
+      << c.options.int16_target << " of them (`--int16-layers auto`, `--int16-target`; table below)"
+      << (chosen_agreement < c.options.int16_target ? ", which even every MLP in int16 does not reach" : "") << ". "
+      << (std::any_of(qp.report.begin(), qp.report.end(), [](const LayerReport& r) { return r.weight_type == "int8"; })
+              ? "Every other layer has int8 weights."
+              : "No layer has int8 weights.")
+      << "\n";
   } else if (qp.precision == Precision::kQ8W16) {
     o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
       << " (`--int16-layers`, as given); every other layer has int8 weights.\n";
