@@ -72,7 +72,13 @@ class ComparingPolicy final : public sim::RobotPolicy {
                                           ? q::action_features(*fixed, *ctx_, static_cast<int>(k), rows_, 14).to_double()
                                           : static_cast<double>(float_rewards[k]);
           if (std::fabs(fixed_reward - fr[k]) > 0.01) {
-            ++a.reward_mismatches;
+            if (a.reward_mismatches++ == 0) {
+              a.first_mismatch_case = world.case_index();
+              a.first_mismatch_time = world.global_time();
+              a.first_mismatch_action = static_cast<int>(k);
+              a.first_mismatch_fixed_reward = fixed_reward;
+              a.first_mismatch_float_reward = fr[k];
+            }
           } else {
             const double network_error = std::fabs((fixed_value - fixed_reward) - (static_cast<double>(fv[k]) - fr[k]));
             if (network_error > a.max_network_error || a.worst_action < 0) {

@@ -745,11 +745,23 @@ int main(int argc, char** argv) {
                      {"reward_mismatches", r.reward_mismatches}, {"actions", r.actions},
                      {"status_mismatch", r.status_mismatch},
                      {"max_network_error_at", {{"case", r.worst_case}, {"time", r.worst_time}, {"action", r.worst_action}}}});
+        if (r.first_mismatch_action >= 0) {
+          j.back()["first_reward_mismatch"] = {{"case", r.first_mismatch_case}, {"time", r.first_mismatch_time},
+                                               {"action", r.first_mismatch_action},
+                                               {"fixed_reward", r.first_mismatch_fixed_reward},
+                                               {"float_reward", r.first_mismatch_float_reward}};
+        }
       }
       for (const auto& r : results) {
         if (r.worst_action >= 0) {
           std::printf("%s: largest error of discount*V at %s case %u, t = %.2f s, action %d (rerun: --first %u --cases 1)\n",
                       r.engine.c_str(), dsarl::sim::to_string(cmp.phase), r.worst_case, r.worst_time, r.worst_action, r.worst_case);
+        }
+        if (r.first_mismatch_action >= 0) {
+          std::printf("%s: first reward estimate on the other side of a threshold at %s case %u, t = %.2f s, action %d: "
+                      "fixed %.5f, float %.5f\n",
+                      r.engine.c_str(), dsarl::sim::to_string(cmp.phase), r.first_mismatch_case, r.first_mismatch_time,
+                      r.first_mismatch_action, r.first_mismatch_fixed_reward, r.first_mismatch_float_reward);
         }
       }
       if (!cmp_json.empty()) {

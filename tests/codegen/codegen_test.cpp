@@ -239,6 +239,30 @@ TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
   EXPECT_EQ(r[0].worst_case, 48u);
 }
 
+// The one (decision, action) pair of the 500 test cases whose q16 reward
+// estimate lands on the other side of the collision threshold (README,
+// Agreement): test case 335, t = 7 s, action 48, float -0.25 (collision),
+// fixed -0.00999 (a separation of about +2e-4 m). The reward estimate does not
+// depend on the network's formats, so one calibration episode will do.
+TEST(InMemoryEngine, CompareLocatesTheTestSetsRewardThresholdPair) {
+  const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
+  codegen::CalibrationOptions co;
+  co.episodes = 1;
+  std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+  codegen::CompareOptions opt;
+  opt.first = 335;
+  opt.count = 1;
+  const auto r = codegen::compare_engines(m, engines, opt);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].reward_mismatches, 1);
+  EXPECT_EQ(r[0].first_mismatch_case, 335u);
+  EXPECT_NEAR(r[0].first_mismatch_time, 7.0, 1e-9);
+  EXPECT_EQ(r[0].first_mismatch_action, 48);
+  EXPECT_DOUBLE_EQ(r[0].first_mismatch_float_reward, -0.25);
+  EXPECT_GT(r[0].first_mismatch_fixed_reward, -0.01);
+}
+
 // ---------------------------------------------------------------- edge cases
 
 using test::scene;

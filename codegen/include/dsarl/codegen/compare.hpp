@@ -42,6 +42,12 @@ struct EngineAgreement {
   double worst_time = 0.0;
   int worst_action = -1;
   long long reward_mismatches = 0;  // actions whose reward estimates differ by more than 0.01
+  // The first of them: case, simulated time, action and both estimates
+  // (first_mismatch_action -1 while there is none).
+  std::uint32_t first_mismatch_case = 0;
+  double first_mismatch_time = 0.0;
+  int first_mismatch_action = -1;
+  double first_mismatch_fixed_reward = 0.0, first_mismatch_float_reward = 0.0;
   long long status_mismatch = 0;  // fixed engine did not return kOk where float valued actions
   long long actions = 0;          // (decision, action) pairs compared
   double agreement() const { return decisions > 0 ? static_cast<double>(same_action) / static_cast<double>(decisions) : 0.0; }
