@@ -1,4 +1,5 @@
 #include "dsarl/codegen/emit.hpp"
+#include "dsarl/codegen/int16_choice.hpp"
 
 #include <cxxabi.h>
 
@@ -350,14 +351,6 @@ std::string stack_report_text(const TargetStack& stack, std::int64_t board_works
   return o.str();
 }
 
-namespace {
-std::string join(const std::vector<std::string>& parts, const char* sep) {
-  std::string out;
-  for (std::size_t k = 0; k < parts.size(); ++k) out += (k ? sep : "") + parts[k];
-  return out;
-}
-}  // namespace
-
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
   const Footprint f = footprint(qp);
   const Calibration& c = qp.calibration;
@@ -377,7 +370,7 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     for (const Int16Trial& t : c.int16_trials) {
       if (t.int16_layers == c.options.int16_layers) chosen_agreement = t.agreement;
     }
-    o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
+    o << "- int16 weights kept in: " << layer_list(c.options.int16_layers, ", ")
       << ", chosen on the calibration decisions: MLPs moved to int16 one at a time, the one agreeing best first, until the build takes "
          "the float policy's action in at least "
       << c.options.int16_target << " of them (`--int16-layers auto`, `--int16-target`; table below)"
@@ -387,7 +380,7 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
               : "No layer has int8 weights.")
       << "\n";
   } else if (qp.precision == Precision::kQ8W16) {
-    o << "- int16 weights kept in: " << (c.options.int16_layers.empty() ? "none" : join(c.options.int16_layers, ", "))
+    o << "- int16 weights kept in: " << layer_list(c.options.int16_layers, ", ")
       << " (`--int16-layers`, as given); every other layer has int8 weights.\n";
   }
   o
@@ -405,7 +398,7 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
       << "| int16 weights in | Decisions | Same action as float | Mean \\|value error\\| | Weights in int8 |\n|---|---|---|---|---|\n";
     for (const Int16Trial& t : c.int16_trials) {
       const bool chosen = t.int16_layers == c.options.int16_layers;
-      o << "| " << (t.int16_layers.empty() ? "none" : join(t.int16_layers, ", ")) << (chosen ? " (chosen)" : "") << " | "
+      o << "| " << layer_list(t.int16_layers, ", ") << (chosen ? " (chosen)" : "") << " | "
         << t.decisions << " | " << std::fixed << std::setprecision(4) << t.agreement << " | " << std::setprecision(6)
         << t.mean_value_error << " | " << std::setprecision(1)
         << 100.0 * static_cast<double>(t.int8_weights) / static_cast<double>(std::max(t.weights, 1LL)) << "% |\n"

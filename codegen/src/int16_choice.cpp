@@ -24,6 +24,13 @@ long long mlp_weights(const model::Model& m, const std::string& name) {
 
 }  // namespace
 
+std::string layer_list(const std::vector<std::string>& layers, const char* sep) {
+  if (layers.empty()) return "none";
+  std::string out;
+  for (std::size_t k = 0; k < layers.size(); ++k) out += (k ? sep : "") + layers[k];
+  return out;
+}
+
 std::vector<std::string> weight_mlps(const model::Model& m) {
   std::vector<std::string> out;
   for (const char* name : {"mlp1", "mlp2", "attention", "attention2", "mlp3"}) {

@@ -19,6 +19,7 @@
 #include "dsarl/codegen/emit.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/codegen/float_kernel.hpp"
+#include "dsarl/codegen/int16_choice.hpp"
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/model/model.hpp"
 #include "dsarl/model/value_net.hpp"
@@ -202,10 +203,8 @@ std::shared_ptr<const dsarl::codegen::QuantizedPolicy> quantized_tables(const ds
       [&](std::uint32_t d, std::uint32_t t) { print_progress("calibrate", d, t, quiet); },
       [&](const dsarl::codegen::Int16Trial& t) {
         if (quiet) return;
-        std::string layers;
-        for (const std::string& n : t.int16_layers) layers += (layers.empty() ? "" : ",") + n;
         std::fprintf(stderr, "[int16 layers] %s: same action as float in %.4f of %lld calibration decisions\n",
-                     layers.empty() ? "none" : layers.c_str(), t.agreement, t.decisions);
+                     dsarl::codegen::layer_list(t.int16_layers, ",").c_str(), t.agreement, t.decisions);
       });
 }
 
@@ -686,9 +685,7 @@ int main(int argc, char** argv) {
         std::printf("%s: %s %s, %d actions, %u calibration decisions\n", eopt.name.c_str(), dsarl::model::to_string(qp->kind),
                     cg_precision.c_str(), qp->policy.actions.count, cal.decisions);
         if (qp->precision == dsarl::codegen::Precision::kQ8W16) {
-          std::string layers;
-          for (const std::string& n : cal.options.int16_layers) layers += (layers.empty() ? "" : ", ") + n;
-          std::printf("int16 weights in: %s (%s)\n", layers.empty() ? "none" : layers.c_str(),
+          std::printf("int16 weights in: %s (%s)\n", dsarl::codegen::layer_list(cal.options.int16_layers, ", ").c_str(),
                       cal.int16_trials.empty() ? "as given" : "chosen on the calibration decisions; the report lists the builds measured");
         }
       }
@@ -723,9 +720,8 @@ int main(int argc, char** argv) {
         std::string label = e;  // q8w16 names the layers it keeps in int16
         const dsarl::codegen::CalibrationOptions& used = tables->calibration.options;
         if (e == "q8w16") {
-          label += " (int16: ";
-          for (std::size_t k = 0; k < used.int16_layers.size(); ++k) label += (k ? "," : "") + used.int16_layers[k];
-          label += std::string(used.int16_layers.empty() ? "none" : "") + (tables->calibration.int16_trials.empty() ? ")" : ", chosen)");
+          label += " (int16: " + dsarl::codegen::layer_list(used.int16_layers, ",") +
+                   (tables->calibration.int16_trials.empty() ? ")" : ", chosen)");
         }
         engines.emplace_back(label, dsarl::codegen::make_engine(tables, dsarl::codegen::EngineKind::kHoisted));
       }

@@ -19,6 +19,10 @@
 
 namespace dsarl::codegen {
 
+// A list of int16 layers as reports and progress lines print it: the names
+// joined by `sep`, or "none".
+std::string layer_list(const std::vector<std::string>& layers, const char* sep);
+
 // The model's MLPs a q8w16 build can keep in int16, in model order
 // (mlp1, mlp2, attention, [attention2], mlp3).
 std::vector<std::string> weight_mlps(const model::Model& m);

@@ -50,9 +50,10 @@ struct CalibrationOptions {
   // attention MLPs barely any (docs/ARCHITECTURE.md, Quantization).
   std::vector<std::string> int16_layers;
   // q8w16 only: instead of taking int16_layers as given, choose them on the
-  // calibration episodes (int16_choice.hpp): the fewest MLPs in int16 whose
-  // build takes the float policy's action in at least int16_target of the
-  // calibration decisions. quantize_in_memory() does the choosing.
+  // calibration episodes (int16_choice.hpp): MLPs moved to int16 one at a
+  // time, greedily, until the build takes the float policy's action in at
+  // least int16_target of the calibration decisions. quantize_in_memory()
+  // does the choosing.
   bool choose_int16_layers = true;
   double int16_target = 0.99;
 };
