@@ -242,8 +242,11 @@ TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
 // The one (decision, action) pair of the 500 test cases whose q16 reward
 // estimate lands on the other side of the collision threshold (README,
 // Agreement): test case 335, t = 7 s, action 48, float -0.25 (collision),
-// fixed -0.00999 (a separation of about +2e-4 m). The reward estimate does not
-// depend on the network's formats, so one calibration episode will do.
+// fixed -0.00999 (Q16's -0.01: a discomfort at separation 0, the float
+// separation being -7.1e-6 m, under half a Q16 step; tests/unit,
+// StepRulesQ16.TheTestSetsThresholdPairIsBelowQ16Resolution). The reward
+// estimate does not depend on the network's formats, so one calibration
+// episode will do.
 TEST(InMemoryEngine, CompareLocatesTheTestSetsRewardThresholdPair) {
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
   codegen::CalibrationOptions co;

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "dsarl/runtime/action_space.hpp"
 #include "dsarl/runtime/features.hpp"
 #include "dsarl/runtime/step_rules.hpp"
 
@@ -662,6 +663,63 @@ TEST(StepRulesQ16, RewardConstantsAreCompileTimeConstants) {
   EXPECT_EQ(reward_for(c, StepOutcome::kTimeout, Q16(0), Q16(0)).raw, 0);
 }
 
+// The Q16 specialization computes u from the exact dot product and len^2
+// (int64, u in Q30), so the only errors left are the closest point rounded
+// to Q16 (0.5 raw per coordinate, at most 0.71 along the distance) and the
+// final rounding (0.5 raw): within 1.25 raw of the exact distance between the
+// same Q16 points, for segments from 0.1 mm to 3 m. The generic template run
+// in Q16 is off by up to 239 raw on this sample.
+TEST(StepRulesQ16, PointToSegmentDistanceIsWithinOneRawOfExact) {
+  Rng rng(21);
+  double worst = 0;
+  for (int n = 0; n < 200000; ++n) {
+    const double x1 = q(rng.uniform(-10, 10)), y1 = q(rng.uniform(-10, 10));
+    const double len = std::pow(10.0, rng.uniform(-4.0, 0.5)), a = rng.uniform(-kPi, kPi);
+    const double x2 = q(x1 + len * std::cos(a)), y2 = q(y1 + len * std::sin(a));
+    const double d = rng.uniform(0.0, 3.0), b = rng.uniform(-kPi, kPi);
+    const double x3 = q(x1 + d * std::cos(b)), y3 = q(y1 + d * std::sin(b));
+    const double exact = point_to_segment_dist(x1, y1, x2, y2, x3, y3);
+    const Q16 got = point_to_segment_dist(as<Q16>(x1), as<Q16>(y1), as<Q16>(x2), as<Q16>(y2), as<Q16>(x3),
+                                          as<Q16>(y3));
+    worst = std::max(worst, std::fabs(got.to_double() - exact) * 65536.0);
+  }
+  EXPECT_LE(worst, 1.25);
+  record("segment_dist_max_error_raw", worst);
+  // Extreme inputs saturate (differences at 8192 m) instead of overflowing.
+  const Q16 hi = Q16::max(), lo = Q16::min(), z = Q16(0);
+  EXPECT_GE(point_to_segment_dist(lo, lo, hi, hi, z, z).raw, 0);
+  EXPECT_GE(point_to_segment_dist(lo, hi, hi, lo, hi, hi).raw, 0);
+  EXPECT_EQ(point_to_segment_dist(hi, z, hi, z, lo, z).raw, std::int32_t{1} << 29);
+  EXPECT_EQ(point_to_segment_dist(z, z, z, z, z, z).raw, 0);
+}
+
+// The one (decision, action) pair of the 500 test cases whose q16 reward
+// estimate is on the other side of the collision threshold from the float
+// one (dsarl compare; README, Agreement): test case 335, t = 7.00 s, action
+// 48, human 2, the states printed with %.17g from the world. The float
+// separation is a 7.1 um penetration, under half a Q16.16 step, so even the
+// exact separation of the Q16-rounded states rounds to 0 raw, which is no
+// collision (CrowdNav's test is closest < 0). No Q16.16 result can carry it.
+TEST(StepRulesQ16, TheTestSetsThresholdPairIsBelowQ16Resolution) {
+  const double rx = 1.6542174838172472, ry = 0.51796898084578746;
+  const double hx = 1.0076929275032267, hy = 0.00054942578256866881;
+  const double hvx = 0.92360466718673706, hvy = -0.38334637880325317;
+  const ActionVelocity v = action_velocity(ActionSpaceSpec{}, 48, 1.0);
+  const double dt = 0.25, radius = 0.3;
+  const double float_sep = swept_separation(rx, ry, radius, v.vx, v.vy, hx, hy, hvx, hvy, radius, dt);
+  EXPECT_LT(float_sep, 0.0);  // the float estimate: a collision
+  EXPECT_GT(float_sep, -0.5 / 65536);
+  const Q16 fixed_sep = swept_separation(as<Q16>(rx), as<Q16>(ry), as<Q16>(radius), as<Q16>(v.vx), as<Q16>(v.vy),
+                                         as<Q16>(hx), as<Q16>(hy), as<Q16>(hvx), as<Q16>(hvy), as<Q16>(radius),
+                                         as<Q16>(dt));
+  EXPECT_EQ(fixed_sep.raw, 0);
+  // The same Q16 inputs in double: still inside half a step of 0.
+  const double exact_on_q16 = swept_separation(q(rx), q(ry), q(radius), q(v.vx), q(v.vy), q(hx), q(hy), q(hvx),
+                                               q(hvy), q(radius), q(dt));
+  EXPECT_GT(exact_on_q16, -0.5 / 65536);
+  EXPECT_LT(exact_on_q16, 0.0);
+}
+
 TEST(StepRulesQ16, EvaluateStepAgreesWithDouble) {
   Rng rng(9);
   constexpr double kTol = 1e-3;  // closer to a threshold than this: skipped
@@ -719,15 +777,14 @@ TEST(StepRulesQ16, EvaluateStepAgreesWithDouble) {
     ++seen[static_cast<int>(vd.outcome)];
     worst_reward = std::max(worst_reward, std::fabs(vq.reward.to_double() - vd.reward));
     if (count > 0) {
-      // dmin = centre distance - radius sum; deep in a collision the centre
-      // distance is short and carries the short-vector error.
-      const double excess = std::fabs(vq.dmin.to_double() - vd.dmin) - short_vector_error(vd.dmin + 0.6);
-      worst_dmin = std::max(worst_dmin, excess);
+      // dmin = centre distance - radius sum: the swept segment's end is one
+      // rounded product (velocity * dt) away from the exact one.
+      worst_dmin = std::max(worst_dmin, std::fabs(vq.dmin.to_double() - vd.dmin));
     } else {
       ASSERT_EQ(vq.dmin, Q16::max());
     }
   }
-  EXPECT_LE(worst_dmin, 5e-5);
+  EXPECT_LE(worst_dmin, 3e-5);
   EXPECT_LE(worst_reward, 5e-5);
   record("dmin_max_error", worst_dmin);
   record("reward_max_error", worst_reward);

@@ -61,13 +61,12 @@ inline constexpr std::int64_t kTwoPiQ45 = 221069929750889;
 inline constexpr std::int64_t kInvLn2Q30 = 1549082005;  // round(2^30 / ln 2)
 inline constexpr std::int64_t kLn2Q30 = 744261118;      // round(2^30 * ln 2)
 
-constexpr std::int32_t sqrt_raw(std::int32_t raw) {
-  if (raw <= 0) return 0;
-  // sqrt(raw / 2^16) * 2^16 = sqrt(raw * 2^16); the argument is < 2^47.
-  const std::uint64_t n = static_cast<std::uint64_t>(raw) << 16;
+// round(sqrt(n)), ties impossible, for n < 2^62 (then root + bit cannot
+// overflow and the result fits 31 bits).
+constexpr std::uint32_t isqrt_rounded(std::uint64_t n) {
   std::uint64_t rem = n;
   std::uint64_t root = 0;
-  std::uint64_t bit = std::uint64_t{1} << 46;
+  std::uint64_t bit = std::uint64_t{1} << 62;
   while (bit > n) bit >>= 2;
   while (bit != 0) {
     if (rem >= root + bit) {
@@ -81,7 +80,13 @@ constexpr std::int32_t sqrt_raw(std::int32_t raw) {
   // root = floor(sqrt(n)), rem = n - root^2. n integer and n > root^2 + root
   // means n > (root + 1/2)^2: round up (no ties: (r + 1/2)^2 is not integer).
   if (rem > root) ++root;
-  return static_cast<std::int32_t>(root);
+  return static_cast<std::uint32_t>(root);
+}
+
+constexpr std::int32_t sqrt_raw(std::int32_t raw) {
+  if (raw <= 0) return 0;
+  // sqrt(raw / 2^16) * 2^16 = sqrt(raw * 2^16); the argument is < 2^47.
+  return static_cast<std::int32_t>(isqrt_rounded(static_cast<std::uint64_t>(raw) << 16));
 }
 
 // atan2 in Q29, CORDIC vectoring on the first quadrant, then mirrored.

@@ -10,6 +10,9 @@
 #include <cmath>
 #include <cstdint>
 
+#include "dsarl/runtime/fixed_q16.hpp"
+#include "dsarl/runtime/qmath.hpp"
+
 namespace dsarl {
 
 enum class StepOutcome : std::uint8_t {
@@ -78,6 +81,54 @@ T point_to_segment_dist(T x1, T y1, T x2, T y2, T x3, T y3) {
   const T dx = x - x3;
   const T dy = y - y3;
   return sqrt(dx * dx + dy * dy);
+}
+
+// Q16.16: the same closest point, in exact integer arithmetic. The generic
+// version rounds the dot product and len^2 to Q16 before dividing; over a
+// swept segment a few cm long (len^2 near 160 raw) u is then about 1% off,
+// and the closest point moved by 13 raw in test case 335 (dsarl compare),
+// enough to turn the float estimate's collision into a discomfort. Here the
+// dot product and len^2 are exact (Q32, int64), u is Q30, and the distance is
+// one rounding of the exact sum of squares: within 1.25 raw of the exact
+// distance between the Q16 points (tests/unit/fixed_q16_test.cpp).
+template <>
+inline Q16 point_to_segment_dist<Q16>(Q16 x1, Q16 y1, Q16 x2, Q16 y2, Q16 x3, Q16 y3) {
+  // Differences saturate at +-2^29 raw (8192 m, far beyond any valid
+  // observation), so that every product and sum below fits its type.
+  constexpr std::int64_t kLimit = std::int64_t{1} << 29;
+  const auto diff = [](Q16 a, Q16 b) {
+    const std::int64_t d = std::int64_t{a.raw} - b.raw;
+    return d > kLimit ? kLimit : (d < -kLimit ? -kLimit : d);
+  };
+  const std::int64_t px = diff(x2, x1);
+  const std::int64_t py = diff(y2, y1);
+  const std::int64_t wx = diff(x3, x1);
+  const std::int64_t wy = diff(y3, y1);
+  const std::int64_t dot = wx * px + wy * py;   // Q32, |dot| <= 2^59
+  const std::int64_t len2 = px * px + py * py;  // Q32, <= 2^59
+  std::int64_t dx = 0;  // closest point minus (x3, y3), Q16 raw, |dx| <= 2^30
+  std::int64_t dy = 0;
+  if (len2 == 0 || dot <= 0) {  // degenerate segment, or u clamped to 0
+    dx = -wx;
+    dy = -wy;
+  } else if (dot >= len2) {  // u clamped to 1
+    dx = diff(x2, x3);
+    dy = diff(y2, y3);
+  } else {
+    // u = dot / len2 in (0, 1) as Q30. Halving both until len2 < 2^31 keeps
+    // u to about 2^-30 and lets (dot << 30) and round_div's 2a + b fit int64.
+    std::int64_t num = dot;
+    std::int64_t den = len2;
+    while (den >= (std::int64_t{1} << 31)) {
+      num >>= 1;
+      den >>= 1;
+    }
+    const std::int64_t u30 = q::round_div(num << 30, den);  // <= 2^30
+    dx = q::round_shift(u30 * px, 30) - wx;
+    dy = q::round_shift(u30 * py, 30) - wy;
+  }
+  const std::uint64_t dist2 = static_cast<std::uint64_t>(dx * dx) + static_cast<std::uint64_t>(dy * dy);
+  return Q16::from_raw(static_cast<std::int32_t>(q16_detail::isqrt_rounded(dist2)));
 }
 
 // Minimum boundary separation between the robot and one human over the next
