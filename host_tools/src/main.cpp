@@ -417,7 +417,7 @@ int main(int argc, char** argv) {
   tablesc->add_option("--markdown", tables_opts.markdown_out, "also write the tables as Markdown to this file");
   tablesc->add_option("--cases", tables_opts.cases, "test cases per row")->check(CLI::Range(1u, 500u))->capture_default_str();
   tablesc->add_flag("--no-oracle", tables_no_oracle, "skip the oracle-lookahead rows of SARL and DSARL");
-  tablesc->add_flag("--cards", tables_opts.write_cards, "write each model's card (weights/NAME.md) with its rows");
+  tablesc->add_flag("--cards", tables_opts.write_cards, "refresh the generated part of each model card (weights/NAME.md) with its rows; the hand-written rest is kept");
   tablesc->add_flag("--quiet", tables_quiet, "no progress line");
 
   // train

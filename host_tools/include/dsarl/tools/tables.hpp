@@ -10,7 +10,7 @@ struct TablesOptions {
   std::string weights_dir = "weights";  // looks for {cadrl,lstm_rl,sarl,dsarl}_{invisible,visible}.json
   std::string markdown_out;             // also write the tables as Markdown here (for the README)
   bool oracle_rows = true;              // SARL and DSARL also with the oracle lookahead
-  bool write_cards = false;             // write weights/NAME.md model cards with the eval rows
+  bool write_cards = false;             // refresh the generated part of weights/NAME.md model cards
   unsigned cases = 500;
   bool progress = true;
 };
