@@ -182,6 +182,80 @@ TEST(Kernels, SplitLayerEqualsWholeLayer) {
   EXPECT_EQ(y_split, y_whole);
 }
 
+#if defined(DSARL_KERNELS_AVX2)
+// The x86 output-stationary kernels on blocked weights against the reference,
+// over a column range [col0, col0 + cols) of a wider matrix as the hoisted
+// engine uses them: odd widths and ones past one int32 chunk (256 columns),
+// output counts that are not multiples of the 8-output block, relu on and
+// off, layers all in the fast requantization range and ones with every shift,
+// starting accumulators up to 2^46, and the extremes (+-32767 activations
+// and weights, products all of one sign, weights whose low byte is 255).
+TEST(Kernels, BlockedInt16KernelsAreBitExact) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 400; ++trial) {
+    const int cols = trial < 16 ? 250 + trial * 23 : 1 + static_cast<int>(rng() % 160);
+    const int col0 = 2 * static_cast<int>(rng() % 8);
+    const int in = col0 + cols + static_cast<int>(rng() % 4);
+    const int out = 1 + static_cast<int>(rng() % 40);
+    const int rows = 1 + static_cast<int>(rng() % 11);
+    const bool relu = (rng() & 1) != 0;
+    const bool fast_range = trial % 4 != 3;
+    std::vector<std::int16_t> x = random_weights<std::int16_t>(rng, static_cast<std::size_t>(rows) * in, 32767);
+    std::vector<std::int16_t> w = random_weights<std::int16_t>(rng, static_cast<std::size_t>(out) * in, 32767);
+    if (trial % 3 == 0) {
+      for (auto& v : w) v = (rng() & 1) ? 32767 : -32767;  // 32767 = 127 * 256 + 255: both halves at their largest
+      for (int r = 0; r < rows; ++r) {
+        for (int k = 0; k < in; ++k) {
+          const int sign = w[static_cast<std::size_t>(k)] > 0 ? 1 : -1;  // output 0's products all of one sign
+          x[static_cast<std::size_t>(r) * in + k] = static_cast<std::int16_t>((r % 2 ? -sign : sign) * 32767);
+        }
+      }
+    }
+    std::vector<std::int16_t> blocked(static_cast<std::size_t>(q::blocked_weight_count(in, out)), 0);
+    for (int o = 0; o < out; ++o) {
+      for (int k = 0; k < in; ++k) {
+        q::set_blocked_weight(blocked.data(), o, k, in, w[static_cast<std::size_t>(o) * in + k]);
+      }
+    }
+    std::vector<std::int64_t> bias(static_cast<std::size_t>(out));
+    std::vector<q::Multiplier> rq(static_cast<std::size_t>(out));
+    for (int o = 0; o < out; ++o) {
+      const int bits = 1 + static_cast<int>(rng() % 46);
+      bias[static_cast<std::size_t>(o)] = static_cast<std::int64_t>(rng() % (std::uint64_t{1} << bits)) * ((rng() & 1) ? 1 : -1);
+      const std::int32_t shift = fast_range ? 27 + static_cast<std::int32_t>(rng() % 7) : 1 + static_cast<std::int32_t>(rng() % 40);
+      rq[static_cast<std::size_t>(o)] = {(rng() % 16) == 0 ? 0 : 16384 + static_cast<std::int32_t>(rng() % 16384), shift};
+    }
+    // Each row its own starting accumulators, as the hoisted engine's.
+    std::vector<std::vector<std::int64_t>> init(static_cast<std::size_t>(rows), bias);
+    std::vector<const std::int64_t*> init_rows;
+    for (auto& row : init) {
+      for (auto& v : row) v += static_cast<std::int64_t>(rng() % 2000001) - 1000000;
+      init_rows.push_back(row.data());
+    }
+    std::vector<std::int16_t> y_opt(static_cast<std::size_t>(rows) * out), y_ref(y_opt.size());
+    q::dense_rows_blocked(x.data() + col0, in, rows, blocked.data(), in, col0, cols, init_rows.data(), rq.data(), out, relu,
+                          y_opt.data(), out);
+    std::vector<std::int64_t> acc_opt(static_cast<std::size_t>(rows) * out);
+    q::dense_rows_accumulate_blocked(x.data() + col0, in, rows, blocked.data(), in, col0, cols, bias.data(), out,
+                                     acc_opt.data(), out);
+    for (int r = 0; r < rows; ++r) {
+      std::vector<std::int64_t> acc = init[static_cast<std::size_t>(r)];
+      const std::int16_t* xr = x.data() + static_cast<std::size_t>(r) * in + col0;
+      q::dense_accumulate_ref(xr, cols, w.data() + col0, in, out, acc.data());
+      q::requantize_ref(acc.data(), rq.data(), out, relu, y_ref.data() + static_cast<std::size_t>(r) * out);
+      std::vector<std::int64_t> acc_ref = bias;
+      q::dense_accumulate_ref(xr, cols, w.data() + col0, in, out, acc_ref.data());
+      for (int o = 0; o < out; ++o) {
+        ASSERT_EQ(acc_opt[static_cast<std::size_t>(r) * out + o], acc_ref[static_cast<std::size_t>(o)])
+            << "accumulate, trial " << trial << " cols " << cols << " row " << r << " output " << o;
+      }
+    }
+    ASSERT_EQ(y_opt, y_ref) << "trial " << trial << " col0 " << col0 << " cols " << cols << " out " << out << " rows "
+                            << rows << " relu " << relu << " fast " << fast_range;
+  }
+}
+#endif
+
 TEST(Kernels, MeanRoundsHalfUp) {
   const std::int16_t rows[3][2] = {{1, -1}, {2, -2}, {2, -2}};  // means 5/3, -5/3
   std::int16_t mean[2];

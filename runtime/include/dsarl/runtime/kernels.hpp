@@ -22,6 +22,9 @@
 #if !defined(DSARL_PORTABLE_KERNELS) && defined(__AVX2__)
 #define DSARL_KERNELS_AVX2 1
 #include <immintrin.h>
+
+#include <cstring>
+#include <type_traits>
 #elif !defined(DSARL_PORTABLE_KERNELS) && defined(__ARM_FEATURE_DSP)
 #define DSARL_KERNELS_ARM_DSP 1
 #include <arm_acle.h>
@@ -101,6 +104,38 @@ inline void weighted_sum_ref(const std::int32_t* w_q15, const std::int16_t* rows
     for (int i = 0; i < n; ++i) sum += static_cast<std::int64_t>(w_q15[i]) * rows[static_cast<std::int64_t>(i) * stride + k];
     acc[k] = sum;
   }
+}
+
+// ------------------------------------------------------- blocked weights
+
+// The weight layout of the x86 output-stationary kernel (dense_rows_blocked
+// below), which the codegen emits next to the row-major one for AVX2 builds:
+// outputs in blocks of kBlockOutputs, each block column pair by column pair,
+// one pair as 8 outputs x 2 columns (16 int16, one AVX2 vector), so that one
+// vpmaddwd with a broadcast activation pair gives 8 outputs' pair sums with
+// no horizontal sums. Each pair is stored twice, as the halves of the
+// exactness argument of dot_rows_exact: hi = w >> 8, then lo = w & 255
+// (pre-split: the kernel's loop then needs no registers to split them).
+// Entries past the last output or column are 0.
+inline constexpr int kBlockOutputs = 8;
+inline constexpr int kBlockedPairSize = 2 * 2 * kBlockOutputs;  // int16 per column pair: hi, then lo
+
+constexpr std::int64_t blocked_weight_count(int in, int out) {
+  return static_cast<std::int64_t>((out + kBlockOutputs - 1) / kBlockOutputs) * ((in + 1) / 2) * kBlockedPairSize;
+}
+
+// Where the hi half of w[o][k] of an `in`-column layer sits in the blocked
+// layout; its lo half is 2 * kBlockOutputs further.
+constexpr std::int64_t blocked_weight_index(int o, int k, int in) {
+  return (static_cast<std::int64_t>(o / kBlockOutputs) * ((in + 1) / 2) + k / 2) * kBlockedPairSize +
+         (o % kBlockOutputs) * 2 + k % 2;
+}
+
+// Stores weight w[o][k] = v into the blocked table b (both halves).
+inline void set_blocked_weight(std::int16_t* b, int o, int k, int in, std::int16_t v) {
+  const std::int64_t i = blocked_weight_index(o, k, in);
+  b[i] = static_cast<std::int16_t>(v >> 8);
+  b[i + 2 * kBlockOutputs] = static_cast<std::int16_t>(v & 255);
 }
 
 // ---------------------------------------------------------------- optimized
@@ -298,6 +333,179 @@ inline void dot_rows_exact(const std::int16_t* const* x, const W* w, int cols, s
     for (int r = 0; r < 4; ++r) total[r] += t[r];
   }
   for (int r = 0; r < kRows; ++r) out[r] = total[r];
+}
+
+// One column pair of blocked_dot_rows: the pair's 8 x 2 weights at w, row
+// r's activation pair (column 2j in the low half) in pair[r].
+template <int kRows>
+inline void blocked_pair_step(const std::int16_t* w, const std::int32_t* pair, __m256i* hi, __m256i* lo) {
+  const __m256i wh = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w));
+  const __m256i wl = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + 2 * kBlockOutputs));
+  for (int r = 0; r < kRows; ++r) {
+    const __m256i xv = _mm256_set1_epi32(pair[r]);
+    hi[r] = _mm256_add_epi32(hi[r], _mm256_madd_epi16(xv, wh));
+    lo[r] = _mm256_add_epi32(lo[r], _mm256_madd_epi16(xv, wl));
+  }
+}
+
+// Output-stationary dot products on blocked weights (blocked_weight_index):
+// acc[r] += the 8 outputs' dot products with row r over `cols` columns,
+// int64, outputs 0-3 in acc[r][0] and 4-7 in acc[r][1]. x[r] and w point at
+// the first column (even); an odd last column pairs its activation with 0,
+// since the weight next to it may belong to a column outside the range. The
+// int32 lane sums are exact by dot_rows_exact's argument (hi and lo halves,
+// at most kExactChunk columns per chunk); one weight vector serves kRows rows.
+template <int kRows>
+inline void blocked_dot_rows(const std::int16_t* const* x, const std::int16_t* w, int cols, __m256i (*acc)[2]) {
+  const int pairs = (cols + 1) / 2;
+  const int full_pairs = cols / 2;
+  for (int p0 = 0; p0 < pairs; p0 += kExactChunk / 2) {
+    const int p1 = pairs - p0 < kExactChunk / 2 ? pairs : p0 + kExactChunk / 2;
+    const int p_full = p1 < full_pairs ? p1 : full_pairs;
+    __m256i hi[kRows], lo[kRows];
+    for (int r = 0; r < kRows; ++r) hi[r] = lo[r] = _mm256_setzero_si256();
+    std::int32_t pair[kRows];
+    for (int j = p0; j < p_full; ++j) {
+      for (int r = 0; r < kRows; ++r) std::memcpy(&pair[r], x[r] + 2 * j, sizeof pair[r]);
+      blocked_pair_step<kRows>(w + j * kBlockedPairSize, pair, hi, lo);
+    }
+    if (p_full < p1) {  // the odd last column
+      for (int r = 0; r < kRows; ++r) pair[r] = static_cast<std::uint16_t>(x[r][2 * p_full]);
+      blocked_pair_step<kRows>(w + p_full * kBlockedPairSize, pair, hi, lo);
+    }
+    // 256 * hi + lo, widened to int64 (see dot_rows_exact)
+    for (int r = 0; r < kRows; ++r) {
+      const __m128i h[2] = {_mm256_castsi256_si128(hi[r]), _mm256_extracti128_si256(hi[r], 1)};
+      const __m128i l[2] = {_mm256_castsi256_si128(lo[r]), _mm256_extracti128_si256(lo[r], 1)};
+      for (int half = 0; half < 2; ++half) {
+        acc[r][half] = _mm256_add_epi64(acc[r][half], _mm256_cvtepi32_epi64(l[half]));
+        acc[r][half] = _mm256_add_epi64(acc[r][half], _mm256_slli_epi64(_mm256_cvtepi32_epi64(h[half]), 8));
+      }
+    }
+  }
+}
+
+// Four lanes' m << (33 - shift), each in the low dword of its qword, from
+// four Multipliers ({mult, shift}, one qword each). Fast range only.
+inline __m256i fast_multipliers(const Multiplier* m) {
+  const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(m));
+  const __m256i count = _mm256_sub_epi32(_mm256_set1_epi64x(33), _mm256_srli_epi64(v, 32));
+  return _mm256_sllv_epi32(v, count);
+}
+
+// requantize16_act<kRelu, true> on four int64 lanes, op for op in 32-bit
+// lanes (the same wrapping integers); m3 from fast_multipliers. The results
+// are in the low dwords.
+template <bool kRelu>
+inline __m256i requantize4_fast(__m256i acc, __m256i m3) {
+  const __m256i hi = _mm256_srli_epi64(acc, 32);
+  const __m256i clamped = _mm256_min_epi32(_mm256_max_epi32(hi, _mm256_set1_epi32(-1024)), _mm256_set1_epi32(1023));
+  const __m256i h = _mm256_add_epi32(clamped, _mm256_srli_epi32(acc, 31));  // + the low word's sign bit
+  const __m256i low_high = _mm256_srli_epi64(_mm256_mul_epi32(acc, m3), 32);  // floor(l * m3 / 2^32)
+  const __m256i sum = _mm256_add_epi32(_mm256_add_epi32(_mm256_mul_epu32(h, m3), low_high), _mm256_set1_epi32(1));
+  const __m256i v = _mm256_srai_epi32(sum, 1);
+  return _mm256_max_epi32(_mm256_min_epi32(v, _mm256_set1_epi32(kActMax)), _mm256_set1_epi32(kRelu ? 0 : kActMin));
+}
+
+// The 8 int16 outputs of two requantize4_fast results (outputs 0-3, 4-7).
+inline __m128i pack_outputs(__m256i a, __m256i b) {
+  const __m256i low_dwords = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+  return _mm_packs_epi32(_mm256_castsi256_si128(_mm256_permutevar8x32_epi32(a, low_dwords)),
+                         _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(b, low_dwords)));
+}
+
+// One output block [o0, o0 + n) of dense_rows_blocked for kRows rows: the
+// starting accumulators, the dot products, requantization, the stores. A
+// partial last block (n < 8) goes through local copies, since init rows,
+// multipliers and outputs end at `out`.
+template <int kRows, bool kRelu>
+inline void blocked_rows_requantized(const std::int16_t* x, int x_stride, const std::int16_t* w, int cols,
+                                     const std::int64_t* const* init_rows, const Multiplier* rq, bool fast, int o0, int n,
+                                     std::int16_t* y, int y_stride) {
+  const std::int16_t* xr[kRows];
+  __m256i acc[kRows][2];
+  for (int r = 0; r < kRows; ++r) {
+    xr[r] = x + static_cast<std::int64_t>(r) * x_stride;
+    const std::int64_t* init = init_rows[r] + o0;
+    alignas(32) std::int64_t init_copy[kBlockOutputs] = {};
+    if (n < kBlockOutputs) {
+      for (int o = 0; o < n; ++o) init_copy[o] = init[o];
+      init = init_copy;
+    }
+    acc[r][0] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(init));
+    acc[r][1] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(init + 4));
+  }
+  blocked_dot_rows<kRows>(xr, w, cols, acc);
+  if (fast) {
+    alignas(32) Multiplier m_copy[kBlockOutputs] = {};
+    const Multiplier* m = rq + o0;
+    if (n < kBlockOutputs) {
+      for (int o = 0; o < n; ++o) m_copy[o] = m[o];
+      for (int o = n; o < kBlockOutputs; ++o) m_copy[o] = Multiplier{0, 33};
+      m = m_copy;
+    }
+    const __m256i m3[2] = {fast_multipliers(m), fast_multipliers(m + 4)};
+    for (int r = 0; r < kRows; ++r) {
+      const __m128i v = pack_outputs(requantize4_fast<kRelu>(acc[r][0], m3[0]), requantize4_fast<kRelu>(acc[r][1], m3[1]));
+      std::int16_t* yr = y + static_cast<std::int64_t>(r) * y_stride + o0;
+      if (n == kBlockOutputs) {
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(yr), v);
+      } else {
+        alignas(16) std::int16_t out[kBlockOutputs];
+        _mm_store_si128(reinterpret_cast<__m128i*>(out), v);
+        for (int o = 0; o < n; ++o) yr[o] = out[o];
+      }
+    }
+  } else {
+    for (int r = 0; r < kRows; ++r) {
+      alignas(32) std::int64_t a[kBlockOutputs];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(a), acc[r][0]);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(a + 4), acc[r][1]);
+      std::int16_t* yr = y + static_cast<std::int64_t>(r) * y_stride + o0;
+      for (int o = 0; o < n; ++o) {
+        const std::int16_t v = requantize16(a[o], rq[o0 + o]);
+        yr[o] = (kRelu && v < 0) ? std::int16_t{0} : v;
+      }
+    }
+  }
+}
+
+// One output block of dense_rows_accumulate_blocked for kRows rows.
+template <int kRows>
+inline void blocked_rows_accumulated(const std::int16_t* x, int x_stride, const std::int16_t* w, int cols,
+                                     const std::int64_t* bias, int o0, int n, std::int64_t* acc_out, int acc_stride) {
+  const std::int16_t* xr[kRows];
+  __m256i acc[kRows][2];
+  alignas(32) std::int64_t bias_copy[kBlockOutputs] = {};
+  for (int o = 0; o < n; ++o) bias_copy[o] = bias[o0 + o];
+  for (int r = 0; r < kRows; ++r) {
+    xr[r] = x + static_cast<std::int64_t>(r) * x_stride;
+    acc[r][0] = _mm256_load_si256(reinterpret_cast<const __m256i*>(bias_copy));
+    acc[r][1] = _mm256_load_si256(reinterpret_cast<const __m256i*>(bias_copy + 4));
+  }
+  blocked_dot_rows<kRows>(xr, w, cols, acc);
+  for (int r = 0; r < kRows; ++r) {
+    alignas(32) std::int64_t a[kBlockOutputs];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(a), acc[r][0]);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(a + 4), acc[r][1]);
+    std::int64_t* ar = acc_out + static_cast<std::int64_t>(r) * acc_stride + o0;
+    for (int o = 0; o < n; ++o) ar[o] = a[o];
+  }
+}
+
+// Rows in groups of kRowGroup per weight vector (kRows = 4: the 8 hi/lo
+// accumulators, two weight halves and a broadcast fit the 16 registers).
+constexpr int kRowGroup = 4;
+template <class Block>
+inline void for_row_groups(int rows, Block block) {
+  int r = 0;
+  for (; r + kRowGroup <= rows; r += kRowGroup) block(r, std::integral_constant<int, kRowGroup>{});
+  switch (rows - r) {
+    case 3: block(r, std::integral_constant<int, 3>{}); break;
+    case 2: block(r, std::integral_constant<int, 2>{}); break;
+    case 1: block(r, std::integral_constant<int, 1>{}); break;
+    default: break;
+  }
 }
 }  // namespace avx2
 
@@ -846,5 +1054,51 @@ void dense_rows_accumulate_opt(const std::int16_t* x, int x_stride, int rows, co
     }
   }
 }
+
+#if defined(DSARL_KERNELS_AVX2)
+// dense_rows_opt on blocked weights (blocked_weight_index; wb is the whole
+// in-column layer's): columns [col0, col0 + cols), col0 even, x[r] holding
+// those columns' activations from x + r * x_stride on. Bit-identical
+// to the reference. Output blocks outside, row groups inside, so that a
+// block's weights stay in L1 across the rows.
+inline void dense_rows_blocked(const std::int16_t* x, int x_stride, int rows, const std::int16_t* wb, int in, int col0,
+                               int cols, const std::int64_t* const* init_rows, const Multiplier* rq, int out, bool relu,
+                               std::int16_t* y, int y_stride) {
+  const bool fast = shifts_in_fast_range(rq, out);
+  const std::int64_t block_stride = blocked_weight_count(in, kBlockOutputs);
+  for (int o0 = 0; o0 < out; o0 += kBlockOutputs) {
+    const int n = out - o0 < kBlockOutputs ? out - o0 : kBlockOutputs;
+    const std::int16_t* w = wb + (o0 / kBlockOutputs) * block_stride + blocked_weight_index(0, col0, in);
+    avx2::for_row_groups(rows, [&](int r, auto group) {
+      const std::int16_t* xr = x + static_cast<std::int64_t>(r) * x_stride;
+      std::int16_t* yr = y + static_cast<std::int64_t>(r) * y_stride;
+      if (relu) {
+        avx2::blocked_rows_requantized<decltype(group)::value, true>(xr, x_stride, w, cols, init_rows + r, rq, fast, o0,
+                                                                      n, yr, y_stride);
+      } else {
+        avx2::blocked_rows_requantized<decltype(group)::value, false>(xr, x_stride, w, cols, init_rows + r, rq, fast, o0,
+                                                                       n, yr, y_stride);
+      }
+    });
+  }
+}
+
+// dense_rows_accumulate_opt on blocked weights, col0 even, x as in
+// dense_rows_blocked.
+inline void dense_rows_accumulate_blocked(const std::int16_t* x, int x_stride, int rows, const std::int16_t* wb, int in,
+                                          int col0, int cols, const std::int64_t* bias, int out, std::int64_t* acc,
+                                          int acc_stride) {
+  const std::int64_t block_stride = blocked_weight_count(in, kBlockOutputs);
+  for (int o0 = 0; o0 < out; o0 += kBlockOutputs) {
+    const int n = out - o0 < kBlockOutputs ? out - o0 : kBlockOutputs;
+    const std::int16_t* w = wb + (o0 / kBlockOutputs) * block_stride + blocked_weight_index(0, col0, in);
+    avx2::for_row_groups(rows, [&](int r, auto group) {
+      avx2::blocked_rows_accumulated<decltype(group)::value>(x + static_cast<std::int64_t>(r) * x_stride, x_stride,
+                                                             w, cols, bias, o0, n,
+                                                             acc + static_cast<std::int64_t>(r) * acc_stride, acc_stride);
+    });
+  }
+}
+#endif
 
 }  // namespace dsarl::q
