@@ -200,8 +200,12 @@ struct Builder {
     if (worst_bound >= std::ldexp(1.0, 47)) throw CodegenError(name + ": accumulator bound 2^" + std::to_string(std::log2(worst_bound)) + " exceeds 2^47");
     rep.accumulator_bound_log2 = std::log2(std::max(worst_bound, 1.0));
     rep.int32_accumulate = !wide && worst_bound < std::ldexp(1.0, 31);
-    L.view = {in, out, nullptr, nullptr, nullptr, nullptr, static_cast<std::uint8_t>(relu ? 1 : 0),
-              static_cast<std::uint8_t>(out_value ? 1 : 0), static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0)};
+    L.view = q::DenseLayer{};  // the tables' pointers are set once the vectors stop moving
+    L.view.in = in;
+    L.view.out = out;
+    L.view.relu = static_cast<std::uint8_t>(relu ? 1 : 0);
+    L.view.output_value = static_cast<std::uint8_t>(out_value ? 1 : 0);
+    L.view.int32_accumulate = static_cast<std::uint8_t>(rep.int32_accumulate ? 1 : 0);
     out_report().push_back(rep);
     return L;
   }

@@ -64,6 +64,13 @@ void layer_rows(const DenseLayer& L, const std::int16_t* x, int x_stride, int ro
                 const std::int64_t* const* init, std::int16_t* y, int y_stride) {
   if constexpr (kTypes != WeightTypes::kInt8Only) {
     if (kTypes == WeightTypes::kInt16Only || L.w16 != nullptr) {
+#if defined(DSARL_KERNELS_AVX2)
+      if (L.w16_blocked != nullptr && col0 % 2 == 0) {
+        dense_rows_blocked(x, x_stride, rows, L.w16_blocked, L.in, col0, cols, init, L.requant, L.out, L.relu != 0, y,
+                           y_stride);
+        return;
+      }
+#endif
       dense_rows_opt<std::int16_t>(x, x_stride, rows, L.w16 + col0, L.in, cols, init, L.requant, L.out, L.relu != 0, y,
                                    y_stride);
       return;
@@ -85,6 +92,12 @@ void layer_accumulate_rows(const DenseLayer& L, const std::int16_t* x, int x_str
                            std::int64_t* acc, int acc_stride) {
   if constexpr (kTypes != WeightTypes::kInt8Only) {
     if (kTypes == WeightTypes::kInt16Only || L.w16 != nullptr) {
+#if defined(DSARL_KERNELS_AVX2)
+      if (L.w16_blocked != nullptr && col0 % 2 == 0) {
+        dense_rows_accumulate_blocked(x, x_stride, rows, L.w16_blocked, L.in, col0, cols, L.bias, L.out, acc, acc_stride);
+        return;
+      }
+#endif
       dense_rows_accumulate_opt(x, x_stride, rows, L.w16 + col0, L.in, cols, L.bias, L.out, acc, acc_stride);
       return;
     }

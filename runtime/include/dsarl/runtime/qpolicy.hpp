@@ -39,6 +39,12 @@ struct DenseLayer {
   std::uint8_t relu;
   std::uint8_t output_value;
   std::uint8_t int32_accumulate;  // int8 weights whose accumulator bound fits int32 (proven by the codegen)
+#if defined(__AVX2__)
+  // w16 again, blocked and split as kernels.hpp's set_blocked_weight does,
+  // for the x86 output-stationary kernel; null where the codegen emitted
+  // none. Not in other builds: Cortex-M images keep the row-major tables only.
+  const std::int16_t* w16_blocked;
+#endif
 };
 
 struct Mlp {
