@@ -15,7 +15,6 @@
 #include <nlohmann/json.hpp>
 
 #include "dsarl/runtime/features.hpp"
-#include "dsarl/runtime/kernels.hpp"
 
 namespace dsarl::codegen {
 
@@ -94,20 +93,6 @@ void emit_array(std::ostringstream& o, const std::string& type, const std::strin
 }
 
 std::string multiplier(q::Multiplier m) { return "{" + std::to_string(m.mult) + ", " + std::to_string(m.shift) + "}"; }
-
-// Whether an int16 layer also gets its weights in kernels.hpp's blocked
-// layout, for the x86 output-stationary kernel: not when it is narrower than
-// one output block, where most of every vector would be padding.
-bool has_blocked_weights(const QuantizedPolicy::Layer& L) { return !L.w16.empty() && L.view.out >= q::kBlockOutputs; }
-
-std::vector<std::int16_t> blocked_weights(const QuantizedPolicy::Layer& L) {
-  const int in = L.view.in, out = L.view.out;
-  std::vector<std::int16_t> b(static_cast<std::size_t>(q::blocked_weight_count(in, out)), 0);
-  for (int o = 0; o < out; ++o) {
-    for (int k = 0; k < in; ++k) q::set_blocked_weight(b.data(), o, k, in, L.w16[static_cast<std::size_t>(o) * in + k]);
-  }
-  return b;
-}
 
 }  // namespace
 
@@ -254,9 +239,9 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
         << (L.view.output_value ? ", output V in Q8.24" : ", output int16")
         << (L.view.int32_accumulate ? ", int32 accumulation" : "") << "\n";
       if (!L.w16.empty()) emit_array(o, "std::int16_t", n + "_weight", L.w16, 16);
-      if (has_blocked_weights(L)) {
+      if (!L.w16_blocked.empty()) {
         o << "#if defined(__AVX2__)  // the same weights, blocked and split for the x86 kernel (kernels.hpp)\n";
-        emit_array(o, "std::int16_t", n + "_weight_blocked", blocked_weights(L), 16);
+        emit_array(o, "std::int16_t", n + "_weight_blocked", L.w16_blocked, 16);
         o << "#endif\n";
       }
       if (!L.w8.empty()) emit_array(o, "std::int8_t", n + "_weight", L.w8, 24);
@@ -274,7 +259,7 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& opt) 
       o << "    {" << L.view.in << ", " << L.view.out << ", " << (L.w16.empty() ? "nullptr" : n + "_weight") << ", "
         << (L.w8.empty() ? "nullptr" : n + "_weight") << ", " << n << "_bias, " << n << "_requant, "
         << int{L.view.relu} << ", " << int{L.view.output_value} << ", " << int{L.view.int32_accumulate};
-      o << "\n#if defined(__AVX2__)\n     , " << (has_blocked_weights(L) ? n + "_weight_blocked" : "nullptr")
+      o << "\n#if defined(__AVX2__)\n     , " << (L.w16_blocked.empty() ? "nullptr" : n + "_weight_blocked")
         << "\n#endif\n    ";
       o << "},\n";
     }

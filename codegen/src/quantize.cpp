@@ -6,6 +6,7 @@
 
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/runtime/action_space.hpp"
+#include "dsarl/runtime/kernels.hpp"
 #include "dsarl/sim/episode.hpp"
 
 namespace dsarl::codegen {
@@ -243,6 +244,26 @@ struct Builder {
   }
 };
 
+// The x86 output-stationary kernel's copy of an int16 layer's weights
+// (kernels.hpp, blocked and split), built whatever the host CPU: the codegen
+// emits it for AVX2 builds of the generated code. None for layers narrower
+// than one output block, where most of every vector would be padding.
+void add_blocked_weights(QuantizedPolicy& qp) {
+  for (QuantizedPolicy::MlpTables& t : qp.mlps) {
+    for (QuantizedPolicy::Layer& L : t.layers) {
+      const int in = L.view.in, out = L.view.out;
+      L.w16_blocked.clear();
+      if (L.w16.empty() || out < q::kBlockOutputs) continue;
+      L.w16_blocked.assign(static_cast<std::size_t>(q::blocked_weight_count(in, out)), 0);
+      for (int o = 0; o < out; ++o) {
+        for (int k = 0; k < in; ++k) {
+          q::set_blocked_weight(L.w16_blocked.data(), o, k, in, L.w16[static_cast<std::size_t>(o) * in + k]);
+        }
+      }
+    }
+  }
+}
+
 void point_views(QuantizedPolicy& qp) {
   for (QuantizedPolicy::MlpTables& t : qp.mlps) {
     t.views.clear();
@@ -251,6 +272,9 @@ void point_views(QuantizedPolicy& qp) {
       L.view.w8 = L.w8.empty() ? nullptr : L.w8.data();
       L.view.bias = L.bias.data();
       L.view.requant = L.requant.data();
+#if defined(__AVX2__)
+      L.view.w16_blocked = L.w16_blocked.empty() ? nullptr : L.w16_blocked.data();
+#endif
       t.views.push_back(L.view);
     }
   }
@@ -393,6 +417,7 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   p.log_gamma = Q16::from_double(std::log(m.gamma));
   p.reward = reward_constants<Q16>(m.env.reward);
   p.max_humans = max_humans;
+  add_blocked_weights(*qp);
   point_views(*qp);
   return qp;
 }

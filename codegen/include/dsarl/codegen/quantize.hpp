@@ -106,6 +106,7 @@ class QuantizedPolicy {
   struct Layer {
     std::string name;
     std::vector<std::int16_t> w16;
+    std::vector<std::int16_t> w16_blocked;  // w16 for the x86 kernel (kernels.hpp's blocked layout); may be empty
     std::vector<std::int8_t> w8;
     std::vector<std::int64_t> bias;
     std::vector<q::Multiplier> requant;
