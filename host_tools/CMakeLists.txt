@@ -7,6 +7,7 @@ add_library(dsarl_tools
   src/fil.cpp
   src/progress.cpp
   src/tables.cpp
+  src/text_file.cpp
   src/trajectory_figure.cpp
   src/model/model.cpp
   src/model/value_net.cpp

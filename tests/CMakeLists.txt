@@ -10,7 +10,8 @@ add_executable(dsarl_unit_tests
   unit/features_test.cpp
   unit/fixed_q16_test.cpp
   unit/model_test.cpp
-  unit/kernels_test.cpp)
+  unit/kernels_test.cpp
+  unit/text_file_test.cpp)
 target_link_libraries(dsarl_unit_tests PRIVATE dsarl_tools GTest::gtest_main)
 target_compile_definitions(dsarl_unit_tests PRIVATE DSARL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 dsarl_warnings(dsarl_unit_tests)

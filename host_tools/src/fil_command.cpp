@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -16,6 +15,7 @@
 #include "dsarl/sim/candump_log.hpp"
 #include "dsarl/sim/realtime_loop.hpp"
 #include "dsarl/tools/fil.hpp"
+#include "dsarl/tools/text_file.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
 
 namespace dsarl::tools {
@@ -112,9 +112,7 @@ static int run_realtime_command(const FilCommand& c, const FilRunOptions& o, con
     j["decision_us"] = {{"median", dec.median}, {"p99", dec.p99}, {"max", dec.max}};
     j["plant_lateness_us"] = {{"median", pl.median}, {"p99", pl.p99}, {"max", pl.max}};
     j["firmware_lateness_us"] = {{"median", fl.median}, {"p99", fl.p99}, {"max", fl.max}};
-    std::ofstream out(c.json, std::ios::trunc);
-    if (!out) throw std::runtime_error(c.json + ": cannot open for writing");
-    out << j.dump(2) << "\n";
+    tools::write_text_file(c.json, j.dump(2) + "\n");
     std::printf("wrote %s\n", c.json.c_str());
   }
   return 0;
@@ -295,9 +293,7 @@ int run_fil_command(const FilCommand& c) {
     j["mismatched_cases"] = r.mismatched_cases;
     j["rejects"] = rejects_json(r.rejects);
     j["decision_us"] = {{"median", r.decision_us_median}, {"p99", r.decision_us_p99}, {"max", r.decision_us_max}};
-    std::ofstream out(c.json, std::ios::trunc);
-    if (!out) throw std::runtime_error(c.json + ": cannot open for writing");
-    out << j.dump(2) << "\n";
+    tools::write_text_file(c.json, j.dump(2) + "\n");
     std::printf("wrote %s\n", c.json.c_str());
   }
   return r.mismatched_cases.empty() ? 0 : 1;

@@ -29,6 +29,7 @@
 #include "dsarl/tools/env_config.hpp"
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/tables.hpp"
+#include "dsarl/tools/text_file.hpp"
 #include "dsarl/tools/trajectory_figure.hpp"
 #include "fil_command.hpp"
 #include "program_exit.hpp"
@@ -82,12 +83,7 @@ dsarl::sim::WorldConfig build_world(const WorldArgs& w, const CLI::App* cmd, dsa
   return c;
 }
 
-void write_json_file(const std::string& path, const nlohmann::json& j) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  out << j.dump(2) << "\n";
-  if (!out) throw std::runtime_error(path + ": write failed");
-}
+void write_json_file(const std::string& path, const nlohmann::json& j) { dsarl::tools::write_text_file(path, j.dump(2) + "\n"); }
 
 std::string method_name(const std::string& policy) {
   if (policy == "orca") return "ORCA";

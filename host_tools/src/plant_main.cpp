@@ -32,6 +32,7 @@
 #include "dsarl/sim/plant.hpp"
 #include "dsarl/tools/eval.hpp"
 #include "dsarl/tools/fil.hpp"
+#include "dsarl/tools/text_file.hpp"
 #include "process_kernel.hpp"
 #include "program_exit.hpp"
 #include "stop_signal.hpp"
@@ -130,8 +131,7 @@ int main(int argc, char** argv) {
       const tools::EvalReport r = tools::run_eval(config, in_process_options());
       nlohmann::json j = tools::to_json(r);
       j["plant_kernel"] = kernel_identity;
-      std::ofstream out(reference_out, std::ios::trunc);
-      if (!(out << j.dump(1) << "\n")) throw std::runtime_error(reference_out + ": cannot write");
+      tools::write_text_file(reference_out, j.dump(1) + "\n");
       std::printf("%s\n%s\nwrote %s (%zu cases, %.1f s wall)\n", tools::table_header().c_str(),
                   tools::table_row("in-process (frame quantization)", r.summary).c_str(), reference_out.c_str(), r.records.size(),
                   r.wall_seconds);

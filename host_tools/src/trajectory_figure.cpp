@@ -3,20 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "dsarl/tools/text_file.hpp"
 
 namespace dsarl::tools {
 
 namespace {
-
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  out << text;
-  if (!out) throw std::runtime_error(path + ": write failed");
-}
 
 std::string num(double v, int decimals = 2) {
   char buf[64];
@@ -45,7 +39,7 @@ void write_trajectory_csv(const std::string& path, const std::vector<sim::Trajec
     for (const sim::FullState& h : f.humans) out << ',' << h.px << ',' << h.py << ',' << h.vx << ',' << h.vy;
     out << "\n";
   }
-  write_file(path, out.str());
+  write_text_file(path, out.str());
 }
 
 std::string trajectory_svg(const std::vector<sim::TrajectoryFrame>& frames, const FigureOptions& o) {
@@ -174,7 +168,7 @@ std::string trajectory_svg(const std::vector<sim::TrajectoryFrame>& frames, cons
 
 void write_trajectory_svg(const std::string& path, const std::vector<sim::TrajectoryFrame>& frames,
                           const FigureOptions& options) {
-  write_file(path, trajectory_svg(frames, options));
+  write_text_file(path, trajectory_svg(frames, options));
 }
 
 }  // namespace dsarl::tools

@@ -375,6 +375,7 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   ASSERT_NE(card.find(begin), std::string::npos) << card;
   EXPECT_EQ(card.find(begin, card.find(begin) + 1), std::string::npos) << card;  // once, after two runs
   EXPECT_NE(card.find("| DSARL | CV |"), std::string::npos) << card;
+  EXPECT_NE(card.find("Evaluation (3 test cases"), std::string::npos) << card;  // the count it ran, not a fixed 500
   std::stringstream text;
   text << std::ifstream(md).rdbuf();
   const std::string t = text.str();
@@ -383,6 +384,12 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   EXPECT_NE(t.find("| DSARL | CV |"), std::string::npos) << t;           // the trained model has a row
   EXPECT_NE(t.find("0.3439"), std::string::npos) << t;                  // beside the paper's DSARL reward
   EXPECT_NE(t.find("SARL | | not trained yet"), std::string::npos) << t;  // missing models are said so
+
+  // A Markdown file that cannot be written is an error naming it, not a silent no-op.
+  const std::string unwritable = (temp_dir() / "no_such_dir" / "tables.md").string();
+  r = run("tables --weights " + dir.string() + " --cases 1 --no-oracle --quiet --markdown " + unwritable);
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(unwritable + ": cannot open for writing"), std::string::npos) << r.output;
 }
 
 TEST(CliTrain, BadScheduleIsAUsageError) {
