@@ -106,6 +106,13 @@ add_test(NAME generated_kernel_has_no_exceptions
 add_test(NAME generated_float_kernel_has_no_exceptions
   COMMAND sh -c "! nm -C $<TARGET_FILE:dsarl_test_kernel_dsarl_float> | grep -E '__cxa_throw|__cxa_allocate_exception|__gxx_personality'")
 
+# Generated code is version-locked to the runtime headers: a stale kernel
+# must fail to compile with the message that says to regenerate it.
+add_test(NAME generated_kernel_of_another_format_fails_with_regenerate_message
+  COMMAND ${CMAKE_COMMAND} -DDSARL=$<TARGET_FILE:dsarl> -DWEIGHTS=${CMAKE_SOURCE_DIR}/weights/sarl_invisible.json
+    -DCXX=${CMAKE_CXX_COMPILER} -DRUNTIME_INCLUDE=${CMAKE_SOURCE_DIR}/runtime/include
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/stale_kernel -P ${CMAKE_CURRENT_SOURCE_DIR}/codegen/expect_stale_kernel_error.cmake)
+
 # Cortex-M images (QEMU mps2-an386/an500) bit-identical with the host build.
 include(target/HostSide.cmake)
 

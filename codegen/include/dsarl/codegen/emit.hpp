@@ -67,6 +67,11 @@ std::string generated_source(const QuantizedPolicy& qp, const EmitOptions& optio
 std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& options);
 std::string report_json(const QuantizedPolicy& qp, const EmitOptions& options);
 
+// The static_assert every generated header opens with: the kernel NAME
+// compiles only against runtime headers of this codegen's
+// kGeneratedCodeFormat (runtime/generated_format.hpp).
+std::string generated_format_check(const std::string& name);
+
 // Writes the four files through temporary names (see emit()).
 EmittedFiles write_kernel_files(const std::string& dir, const std::string& name, const std::string& header,
                                 const std::string& source, const std::string& report_md, const std::string& report_json);
