@@ -114,6 +114,50 @@ TEST(Features, LocalMapOfAHumanStandingStillIsInTheWorldFrame) {
   EXPECT_NEAR(a[3 * behind + 2], -1.0, 1e-12);
 }
 
+// `dsarl compare --engines float32 --first 116 --cases 1` reports a value
+// error of 0.0205 at t = 7.25 s, 100x the q16 kernel's there. The cause is the
+// board's Q16.16 frames, not float32 arithmetic: human 1 sits 1.7e-5 m (about
+// one Q16 step) inside the outer edge of human 2's local map, and rounding the
+// states to Q16.16 moves it outside, so one cell empties. The same states in
+// float32 without the Q16 rounding give the double map. (The world's states at
+// that decision, %.17g; maps are built from the positions one step ahead.)
+TEST(Features, TheFloat32KernelsLargestErrorIsAMapEdgeWithinOneQ16Step) {
+  const double dt = 0.25;
+  const double h1[4] = {-1.2411974505581203, 0.41217426297695325, -0.9748193621635437, -0.22299601137638092};
+  const double h2[4] = {0.82687218112789851, 1.5866516368977122, 0.24044184386730194, 0.97066354751586914};
+  auto ahead = [&](const double* h, auto round) {
+    using T = decltype(round(0.0));
+    const T px = round(h[0]), py = round(h[1]), vx = round(h[2]), vy = round(h[3]);
+    return HumanFeatureState<T>{T(px + vx * T(dt)), T(py + vy * T(dt)), vx, vy, T(0.3)};
+  };
+  auto exact = [](double v) { return v; };
+  auto to_float = [](double v) { return static_cast<float>(v); };
+  auto q16_float = [](double v) { return static_cast<float>(std::nearbyint(v * 65536.0) / 65536.0); };
+  const LocalMapSpec spec;
+  const int cell = 4 * 3 + 0;  // human 1 seen from human 2: ix 0 (the map's edge), iy 3
+
+  const HumanFeatureState<double> d[2] = {ahead(h1, exact), ahead(h2, exact)};
+  std::vector<double> md(spec.size());
+  local_map(d, 2, 1, spec, md.data());
+  EXPECT_EQ(md[3 * cell], 1.0);
+  // How far inside the edge: x in cells from the map's left side.
+  const double dx = d[0].px - d[1].px, dy = d[0].py - d[1].py;
+  const double x = std::hypot(dx, dy) * std::cos(std::atan2(dy, dx) - std::atan2(d[1].vy, d[1].vx)) + 2.0;
+  EXPECT_GT(x, 0.0);
+  EXPECT_LT(x, 2.0 / 65536.0);
+
+  const HumanFeatureState<float> f[2] = {ahead(h1, to_float), ahead(h2, to_float)};
+  std::vector<float> mf(spec.size());
+  local_map(f, 2, 1, spec, mf.data());
+  EXPECT_EQ(mf[3 * cell], 1.0f);  // float32 alone keeps it
+
+  const HumanFeatureState<float> q[2] = {ahead(h1, q16_float), ahead(h2, q16_float)};
+  std::vector<float> mq(spec.size());
+  local_map(q, 2, 1, spec, mq.data());
+  EXPECT_EQ(mq[3 * cell], 0.0f);  // the Q16.16 frame moves it out of the map
+  for (int k = 0; k < spec.size(); ++k) EXPECT_EQ(mq[k], 0.0f) << k;  // the two-human map is empty
+}
+
 TEST(Features, LocalMapAveragesACellsVelocities) {
   std::vector<HumanFeatureState<double>> hs = {{0, 0, 1, 0, 0.3}, {0.2, 0.2, 1, 0, 0.3}, {0.3, 0.1, 0, 1, 0.3}};
   LocalMapSpec spec;
