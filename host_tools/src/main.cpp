@@ -446,6 +446,12 @@ int main(int argc, char** argv) {
   trainc->add_flag("--keep-best", train_keep_best,
                    "write the weights of the validation with the highest reward (RL episode 0: the imitation policy), "
                    "not the last; may be given when resuming");
+  std::string train_init;
+  trainc->add_option("--init-weights", train_init,
+                     "fine-tune: start RL from this trained weights file instead of a random network, no imitation stage; "
+                     "the network, actions and (unless given) lookahead and world are the file's; the replay memory is "
+                     "first filled with its policy's episodes, on train cases after the ones it was trained on")
+      ->check(CLI::ExistingFile);
   int train_stop_at = 0;
   trainc->add_option("--stop-at-episode", train_stop_at, "stop with a checkpoint once this many RL episodes are done (0: run to the end)")
       ->check(CLI::Range(0, 100000000));
@@ -597,6 +603,24 @@ int main(int argc, char** argv) {
       to.env = build_world(train_world, trainc);
       to.actions.include_stop = train_stop;
       to.lookahead = dsarl::model::parse_lookahead(train_lookahead, "--lookahead");
+      if (!train_init.empty()) {
+        for (const char* fixed : {"--policy", "--stop-action", "--no-local-map"}) {
+          if (trainc->count(fixed) > 0) {
+            throw std::invalid_argument(std::string("--init-weights: the network and actions come from ") + train_init +
+                                        "; drop " + fixed);
+          }
+        }
+        const std::string bytes = dsarl::model::read_weights_file(train_init);
+        auto init = std::make_shared<dsarl::model::Model>(dsarl::model::parse_model(bytes, train_init));
+        to.policy = init->arch.kind;
+        to.with_local_map = init->arch.with_local_map;
+        to.actions = init->actions;
+        if (trainc->count("--lookahead") == 0) to.lookahead = init->lookahead;
+        to.env = build_world(train_world, trainc, init->env);
+        to.gamma = init->gamma;
+        to.init_label = train_init + " (fingerprint " + dsarl::codegen::fingerprint_of(bytes) + ")";
+        to.init = std::move(init);
+      }
       if (!train_schedule.empty()) {
         std::ifstream in(train_schedule);
         nlohmann::json j;
@@ -622,9 +646,12 @@ int main(int argc, char** argv) {
       if (r.weights_from_rl_episode != r.rl_episodes_done) {
         from = " (weights of RL episode " + std::to_string(r.weights_from_rl_episode) + ", the best validation)";
       }
-      std::printf("%s %s: IL loss %.5f -> %.5f, RL episodes %d, %.0f s in all; wrote %s%s%s\n", train_policy.c_str(),
-                  r.finished ? "finished" : "stopped early", r.first_il_loss, r.last_il_loss, r.rl_episodes_done,
-                  r.wall_seconds, train_out.c_str(), from.c_str(), r.finished ? "" : " (partial: rerun with --resume)");
+      char il[64];
+      std::snprintf(il, sizeof il, "IL loss %.5f -> %.5f", r.first_il_loss, r.last_il_loss);
+      const std::string start = to.init ? "from " + train_init + " (no IL)" : il;
+      std::printf("%s %s: %s, RL episodes %d, %.0f s in all; wrote %s%s%s\n", dsarl::model::to_string(to.policy),
+                  r.finished ? "finished" : "stopped early", start.c_str(), r.rl_episodes_done, r.wall_seconds,
+                  train_out.c_str(), from.c_str(), r.finished ? "" : " (partial: rerun with --resume)");
       return 0;
 #else
       std::fprintf(stderr, "dsarl: error: train: this build has no libtorch (apt-get install libtorch-dev, then rebuild)\n");

@@ -220,6 +220,65 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
   EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
 }
 
+// --init-weights: a fine-tuning stage starts RL from a trained file's
+// weights (no imitation), on train cases after the file's, and resumes.
+TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "ft_base.json")
+      << R"({"il_episodes": 20, "il_epochs": 2, "rl_episodes": 2, "train_batches": 2, "batch_size": 50,)"
+      << R"( "val_cases": 2, "evaluation_interval": 2, "capacity": 400})";
+  CliRun r = run("train --policy sarl --seed 3 --quiet --schedule " + (dir / "ft_base.json").string() + " --out " +
+                 (dir / "ft_a.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto load = [&](const char* name) {
+    std::ifstream in(dir / name);
+    return nlohmann::json::parse(in);
+  };
+  const auto a = load("ft_a.json");
+  const auto a_notes = nlohmann::json::parse(a["provenance"]["notes"].get<std::string>());
+  EXPECT_EQ(a_notes["train_cases_used"], 20 + 2 + 400 / 20 + 5);  // IL + RL + refill budget
+
+  // No RL episode: the written weights are the initial ones, bit for bit, and
+  // the first validation is the initial model's last.
+  std::ofstream(dir / "ft_none.json") << R"({"rl_episodes": 0, "val_cases": 2, "batch_size": 50, "capacity": 400})";
+  r = run("train --init-weights " + (dir / "ft_a.json").string() + " --quiet --schedule " + (dir / "ft_none.json").string() +
+          " --out " + (dir / "ft_b.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("from " + (dir / "ft_a.json").string() + " (no IL)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("replay memory refilled"), std::string::npos) << r.output;
+  const auto b = load("ft_b.json");
+  EXPECT_EQ(b["tensors"], a["tensors"]);
+  EXPECT_EQ(b["architecture"], a["architecture"]);
+  const auto b_notes = nlohmann::json::parse(b["provenance"]["notes"].get<std::string>());
+  EXPECT_EQ(b_notes["validation"][0]["reward"], a_notes["validation"].back()["reward"]);
+  EXPECT_NE(b_notes["initialized_from"]["weights"].get<std::string>().find("ft_a.json (fingerprint "), std::string::npos);
+  EXPECT_EQ(b_notes["initialized_from"]["notes"]["train_cases_used"], a_notes["train_cases_used"]);
+
+  // With RL episodes the weights move; split and resumed, the run is the same.
+  std::ofstream(dir / "ft_rl.json")
+      << R"({"rl_episodes": 4, "train_batches": 2, "batch_size": 50, "val_cases": 2, "evaluation_interval": 2,)"
+      << R"( "checkpoint_interval": 1, "capacity": 400, "epsilon_start": 0.05, "epsilon_end": 0.05})";
+  const std::string fine = "train --init-weights " + (dir / "ft_a.json").string() + " --seed 4 --quiet --schedule " +
+                           (dir / "ft_rl.json").string();
+  r = run(fine + " --out " + (dir / "ft_whole.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(fine + " --out " + (dir / "ft_split.json").string() + " --stop-at-episode 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(fine + " --out " + (dir / "ft_split.json").string() + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto whole = load("ft_whole.json");
+  EXPECT_NE(whole["tensors"], a["tensors"]);
+  EXPECT_EQ(load("ft_split.json")["tensors"], whole["tensors"]);
+  const auto w_notes = nlohmann::json::parse(whole["provenance"]["notes"].get<std::string>());
+  // Its cases start after the initial model's fill: 47 + 25 (fill) + 4 RL + 25.
+  EXPECT_EQ(w_notes["train_cases_used"], a_notes["train_cases_used"].get<int>() + 25 + 4 + 25);
+
+  // The file fixes the network: contradicting options are usage errors naming them.
+  expect_usage_error("train --init-weights " + (dir / "ft_a.json").string() + " --policy dsarl --out /tmp/x.json",
+                     "drop --policy");
+  expect_usage_error("train --init-weights " + (dir / "no_such.json").string() + " --out /tmp/x.json", "--init-weights");
+}
+
 // OpenBLAS 0.3.21 takes some CPUs it does not know for a Prescott and runs
 // SSE3 kernels (~3x slower here); dsarl re-executes itself with the kernels
 // the CPU's flags allow, unless the user chose OPENBLAS_CORETYPE.

@@ -193,13 +193,62 @@ struct Episode {
   double time = 0.0;
 };
 
+// JSON text as JSON, or as a string when it does not parse (old or hand-made provenance).
+json json_or_text(const std::string& text) {
+  json j = json::parse(text, nullptr, false);
+  return j.is_discarded() ? json(text) : j;
+}
+
+// Episodes a slim-checkpoint refill may run at most (rebuild_memory()).
+int refill_budget(const Schedule& s) { return s.capacity / 20 + 5; }
+
+// The train cases a model's training used (an upper bound), so that a
+// fine-tuning stage starts after them: provenance.notes.train_cases_used, or
+// for models from before that key their schedule's IL + RL episodes + refill budget.
+int train_cases_used(const model::Model& m, const std::string& label) {
+  const json notes = json::parse(m.provenance.notes, nullptr, false);
+  if (notes.is_object() && notes.contains("train_cases_used") && notes.at("train_cases_used").is_number_integer()) {
+    return notes.at("train_cases_used").get<int>();
+  }
+  const json schedule = json::parse(m.provenance.schedule, nullptr, false);
+  if (!schedule.is_object()) {
+    throw ConfigError("--init-weights: " + label +
+                      " records no training schedule (provenance.schedule), so the training cases it used are unknown");
+  }
+  const Schedule s = schedule_from_json(schedule);
+  return s.il_episodes + s.rl_episodes + refill_budget(s);
+}
+
+// A random network, or (fine-tuning) the given one, checked against the options.
+model::Model initial_model(const TrainOptions& o) {
+  const model::Architecture arch = model::default_architecture(o.policy, o.with_local_map);
+  if (!o.init) return model::random_model(arch, o.actions, o.env, o.lookahead, o.seed);
+  model::Model m = *o.init;
+  if (m.arch.kind != o.policy) {
+    throw ConfigError("--init-weights: " + o.init_label + " is a " + model::to_string(m.arch.kind) + " network, not " +
+                      model::to_string(o.policy));
+  }
+  if (model::expected_tensors(m.arch) != model::expected_tensors(arch)) {
+    throw ConfigError("--init-weights: " + o.init_label + " has other layer sizes than dsarl train builds for " +
+                      model::to_string(o.policy));
+  }
+  if (m.actions.speed_samples != o.actions.speed_samples || m.actions.rotation_samples != o.actions.rotation_samples ||
+      m.actions.include_stop != o.actions.include_stop) {
+    throw ConfigError("--init-weights: " + o.init_label + " has " + std::to_string(m.actions.count()) +
+                      " actions, the options " + std::to_string(o.actions.count()));
+  }
+  m.env = o.env;
+  m.lookahead = o.lookahead;
+  m.provenance = {};
+  return m;
+}
+
 class Trainer {
  public:
   explicit Trainer(const TrainOptions& o)
       : o_(o),
         s_(o.schedule),
-        model_(model::random_model(model::default_architecture(o.policy, o.with_local_map), o.actions, o.env,
-                                   o.lookahead, o.seed)),
+        model_(initial_model(o)),
         net_(model_),
         target_(model_),
         best_net_(model_),
@@ -214,11 +263,26 @@ class Trainer {
     if (train_humans_ < 1) throw ConfigError("human_num: training needs at least one human");
     memory_ = std::make_unique<Memory>(s_.capacity, train_humans_, model_.arch.input_dim());
     checkpoint_ = o.checkpoint_path.empty() ? o.out_path + ".ckpt" : o.checkpoint_path;
+    first_rl_case_ = s_.il_episodes;
+    if (o.init) {
+      init_cases_used_ = train_cases_used(*o.init, o.init_label);
+      first_rl_case_ = init_cases_used_ + refill_budget(s_);  // after the initial fill's cases
+      il_done_ = il_demos_done_ = true;  // no imitation: RL continues from the weights
+    }
+    refill_first_case_ = first_rl_case_ + s_.rl_episodes;  // a slim-checkpoint refill: after every RL case
   }
 
   TrainResult run() {
     start_ = std::chrono::steady_clock::now();
     if (o_.resume) load_checkpoint();
+    if (o_.init && !o_.resume) {
+      // Fine-tuning starts with a memory of the initial policy's own episodes,
+      // as a resume from a slim checkpoint does.
+      rebuild_memory_ = true;
+      memory_target_ = s_.capacity;
+      refill_first_case_ = init_cases_used_;
+      refill_source_ = "the initial weights' policy";
+    }
     if (rebuild_memory_) rebuild_memory();
     TrainResult result;
     if (!il_done_) {
@@ -266,10 +330,22 @@ class Trainer {
                   {"weights_from", from_best ? json{{"selected", "best validation reward"}, {"validation", best_}}
                                              : json{{"selected", "last"}, {"rl_episode", rl_episode_}}},
                   {"openblas_core", openblas_core_name()},
-                  {"finished", r.finished}};
+                  {"finished", r.finished},
+                  // An upper bound (a slim-checkpoint refill included): a fine-tuning stage starts after it.
+                  {"train_cases_used", first_rl_case_ + s_.rl_episodes + refill_budget(s_)}};
+    if (o_.init) {
+      const model::Provenance& p = o_.init->provenance;
+      notes["initialized_from"] = {{"weights", o_.init_label},
+                                   {"source", p.source},
+                                   {"seed", p.seed},
+                                   {"schedule", json_or_text(p.schedule)},
+                                   {"wall_seconds", p.wall_seconds},
+                                   {"created", p.created},
+                                   {"notes", json_or_text(p.notes)}};
+    }
     model_.provenance.notes = notes.dump();
     r.model = model_;
-    r.il_episodes_done = il_done_ ? s_.il_episodes : 0;
+    r.il_episodes_done = il_done_ && !o_.init ? s_.il_episodes : 0;
     r.rl_episodes_done = rl_episode_;
     r.weights_from_rl_episode = from_best ? best_.at("rl_episode").get<int>() : rl_episode_;
     r.wall_seconds = model_.provenance.wall_seconds;
@@ -513,14 +589,15 @@ class Trainer {
     const int64_t max_episodes = want / 20 + 5;
     int episodes = 0;
     for (; memory_->size() < want && episodes < max_episodes; ++episodes) {
-      const std::uint32_t index = static_cast<std::uint32_t>(s_.il_episodes + s_.rl_episodes + episodes);
+      const std::uint32_t index = static_cast<std::uint32_t>(refill_first_case_ + episodes);
       const Episode ep = run_episode(policy, sim::Phase::kTrain, index, true, &policy);
       if (ep.outcome != sim::EpisodeOutcome::kTimeout) store_td_targets(ep);
       progress.update(static_cast<unsigned>(std::min<int64_t>(memory_->size(), want)), "episodes " + std::to_string(episodes + 1));
     }
     progress.finish();
-    std::fprintf(stderr, "[train] replay memory refilled: %lld transitions (%lld saved) from %d episodes of the checkpointed policy (eps %.3f)\n",
-                 static_cast<long long>(memory_->size()), static_cast<long long>(want), episodes, epsilon_at(rl_episode_));
+    std::fprintf(stderr, "[train] replay memory refilled: %lld transitions (%lld %s) from %d episodes of %s (eps %.3f)\n",
+                 static_cast<long long>(memory_->size()), static_cast<long long>(want),
+                 o_.init && !o_.resume ? "wanted" : "saved", episodes, refill_source_.c_str(), epsilon_at(rl_episode_));
   }
 
   bool reinforcement() {
@@ -540,7 +617,7 @@ class Trainer {
       const double episode_start = elapsed();
       // Train cases continue after the IL ones (CrowdNav's shared counter).
       const Episode ep = run_episode(policy, sim::Phase::kTrain,
-                                     static_cast<std::uint32_t>(s_.il_episodes + rl_episode_), true, &policy);
+                                     static_cast<std::uint32_t>(first_rl_case_ + rl_episode_), true, &policy);
       recent_.push_back(ep.outcome == sim::EpisodeOutcome::kSuccess ? 1 : 0);
       if (recent_.size() > 100) recent_.erase(recent_.begin());
       if (ep.outcome != sim::EpisodeOutcome::kTimeout) store_td_targets(ep);
@@ -605,7 +682,7 @@ class Trainer {
   }
 
   json options_json() const {
-    return {{"policy", model::to_string(o_.policy)},
+    json j = {{"policy", model::to_string(o_.policy)},
             {"with_local_map", o_.with_local_map},
             {"env", tools::world_config_to_json(o_.env)},
             {"actions", {{"speed_samples", o_.actions.speed_samples}, {"rotation_samples", o_.actions.rotation_samples}, {"include_stop", o_.actions.include_stop}}},
@@ -613,6 +690,8 @@ class Trainer {
             {"gamma", o_.gamma},
             {"seed", o_.seed},
             {"schedule", to_json(s_)}};
+    if (o_.init) j["init_weights"] = o_.init_label;  // absent otherwise, so older checkpoints still match
+    return j;
   }
 
   void load_checkpoint() {
@@ -714,7 +793,11 @@ class Trainer {
   int il_stored_ = 0;           // demonstrations stored (non-timeout episodes)
   std::vector<double> il_losses_;  // mean loss of each IL epoch done
   int rl_episode_ = 0;
-  bool rebuild_memory_ = false;  // resumed from a checkpoint without the memory
+  bool rebuild_memory_ = false;  // resumed from a checkpoint without the memory, or fine-tuning
+  int first_rl_case_ = 0;        // train case of RL episode 0
+  int refill_first_case_ = 0;    // train case of a memory refill's first episode
+  int init_cases_used_ = 0;      // fine-tuning: the train cases the initial weights used
+  std::string refill_source_ = "the checkpointed policy";
   int64_t memory_target_ = 0;    // the memory size that checkpoint recorded
   double wall_before_ = 0.0;
   double il_epoch_seconds_ = 0.0;

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include <nlohmann/json_fwd.hpp>
@@ -65,6 +66,15 @@ struct TrainOptions {
   // its checkpoints too, so this can be chosen when resuming; validations
   // from a checkpoint that predates this have no weights and do not count.
   bool keep_best = false;
+  // A fine-tuning stage: start from these trained weights instead of a random
+  // network and skip imitation. The model fixes the network and the action
+  // space (policy, with_local_map and actions must match it); the schedule's
+  // RL keys apply. The replay memory is first filled with episodes of the
+  // model's own policy, and every training case comes after the ones the
+  // model was trained on (provenance.notes.train_cases_used, or its
+  // schedule's IL + RL episodes + refill budget for models from before that key).
+  std::shared_ptr<const model::Model> init;
+  std::string init_label;  // "PATH (fingerprint F)": provenance, and the checkpoint's options
 };
 
 struct TrainResult {
