@@ -281,7 +281,6 @@ class Trainer {
       rebuild_memory_ = true;
       memory_target_ = s_.capacity;
       refill_first_case_ = init_cases_used_;
-      refill_source_ = "the initial weights' policy";
     }
     if (rebuild_memory_) rebuild_memory();
     TrainResult result;
@@ -595,9 +594,10 @@ class Trainer {
       progress.update(static_cast<unsigned>(std::min<int64_t>(memory_->size(), want)), "episodes " + std::to_string(episodes + 1));
     }
     progress.finish();
+    const bool initial_fill = o_.init && !o_.resume;  // fine-tuning's first fill, not a slim-checkpoint refill
     std::fprintf(stderr, "[train] replay memory refilled: %lld transitions (%lld %s) from %d episodes of %s (eps %.3f)\n",
-                 static_cast<long long>(memory_->size()), static_cast<long long>(want),
-                 o_.init && !o_.resume ? "wanted" : "saved", episodes, refill_source_.c_str(), epsilon_at(rl_episode_));
+                 static_cast<long long>(memory_->size()), static_cast<long long>(want), initial_fill ? "wanted" : "saved",
+                 episodes, initial_fill ? "the initial weights' policy" : "the checkpointed policy", epsilon_at(rl_episode_));
   }
 
   bool reinforcement() {
@@ -797,7 +797,6 @@ class Trainer {
   int first_rl_case_ = 0;        // train case of RL episode 0
   int refill_first_case_ = 0;    // train case of a memory refill's first episode
   int init_cases_used_ = 0;      // fine-tuning: the train cases the initial weights used
-  std::string refill_source_ = "the checkpointed policy";
   int64_t memory_target_ = 0;    // the memory size that checkpoint recorded
   double wall_before_ = 0.0;
   double il_epoch_seconds_ = 0.0;
