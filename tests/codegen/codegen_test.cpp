@@ -173,7 +173,7 @@ TEST(InMemoryEngine, Q8w16ChoosesItsInt16LayersOnTheCalibrationDecisions) {
   }
   ASSERT_NE(pick, nullptr);
   EXPECT_TRUE(pick->agreement >= co.int16_target || chosen.size() == mlps.size());
-  EXPECT_FALSE(chosen.empty());  // all-int8 agrees on about 0.88 of decisions
+  EXPECT_FALSE(chosen.empty());  // all-int8 agrees on about 0.86 of decisions
   for (const codegen::LayerReport& r : tables->report) {
     const std::string mlp = r.name.substr(0, r.name.find('.'));
     const bool kept = std::find(chosen.begin(), chosen.end(), mlp) != chosen.end();
@@ -217,10 +217,11 @@ TEST(InMemoryEngine, FollowsTheFloatPolicy) {
 
 // The state with q16's largest network error over the 500 test cases
 // (`dsarl compare --policy weights/dsarl_invisible.json --cases 500`: test
-// case 48, t = 3.75 s, 0.0072, where one local-map cell differs between the
-// Q16.16 and the double features)
-// stays within the 0.01 the README claims. With the model this file held
-// before, the worst state was saturation in the value head (test case 51),
+// case 48, t = 3.75 s, 0.0024, where one local-map cell differs between the
+// Q16.16 and the double features; the full-schedule model before it had
+// 0.0072 at the same state)
+// stays within the 0.01 the README claims. With the short-schedule model,
+// the worst state was saturation in the value head (test case 51),
 // which the 1/4 channel floor removed (docs/ARCHITECTURE.md, Quantization).
 TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
@@ -240,11 +241,11 @@ TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
 }
 
 // The one (decision, action) pair of the 500 test cases whose q16 reward
-// estimate lands on the other side of the collision threshold (README,
-// Agreement): test case 335, t = 7 s, action 48, float -0.25 (collision),
-// fixed -0.00999 (Q16's -0.01: a discomfort at separation 0, the float
-// separation being -7.1e-6 m, under half a Q16 step; tests/unit,
-// StepRulesQ16.TheTestSetsThresholdPairIsBelowQ16Resolution). The reward
+// estimate lands on the other side of a threshold (README, Agreement): test
+// case 105, t = 11 s, action 38, float 0 (the end point 4.9 um outside the
+// goal radius), fixed 1.0 (reaching the goal: Q16.16 rounds the radius up by
+// 3.05 um; tests/unit,
+// StepRulesQ16.TheTestSetsGoalPairIsWithinOneQ16StepOfTheRadius). The reward
 // estimate does not depend on the network's formats, so one calibration
 // episode will do.
 TEST(InMemoryEngine, CompareLocatesTheTestSetsRewardThresholdPair) {
@@ -254,16 +255,16 @@ TEST(InMemoryEngine, CompareLocatesTheTestSetsRewardThresholdPair) {
   std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
       {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
   codegen::CompareOptions opt;
-  opt.first = 335;
+  opt.first = 105;
   opt.count = 1;
   const auto r = codegen::compare_engines(m, engines, opt);
   ASSERT_EQ(r.size(), 1u);
   EXPECT_EQ(r[0].reward_mismatches, 1);
-  EXPECT_EQ(r[0].first_mismatch_case, 335u);
-  EXPECT_NEAR(r[0].first_mismatch_time, 7.0, 1e-9);
-  EXPECT_EQ(r[0].first_mismatch_action, 48);
-  EXPECT_DOUBLE_EQ(r[0].first_mismatch_float_reward, -0.25);
-  EXPECT_GT(r[0].first_mismatch_fixed_reward, -0.01);
+  EXPECT_EQ(r[0].first_mismatch_case, 105u);
+  EXPECT_NEAR(r[0].first_mismatch_time, 11.0, 1e-9);
+  EXPECT_EQ(r[0].first_mismatch_action, 38);
+  EXPECT_DOUBLE_EQ(r[0].first_mismatch_float_reward, 0.0);
+  EXPECT_DOUBLE_EQ(r[0].first_mismatch_fixed_reward, 1.0);
 }
 
 // ---------------------------------------------------------------- edge cases

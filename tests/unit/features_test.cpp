@@ -115,7 +115,9 @@ TEST(Features, LocalMapOfAHumanStandingStillIsInTheWorldFrame) {
 }
 
 // `dsarl compare --engines float32 --first 116 --cases 1` reports a value
-// error of 0.0205 at t = 7.25 s, 100x the q16 kernel's there. The cause is the
+// error of 0.0515 at t = 7.25 s with the shipped DSARL (0.0205 with the model
+// shipped before it, weights/dsarl_invisible_full_schedule.json: in the
+// invisible setting the humans' paths do not depend on the robot). The cause is the
 // board's Q16.16 frames, not float32 arithmetic: human 1 sits 1.7e-5 m (about
 // one Q16 step) inside the outer edge of human 2's local map, and rounding the
 // states to Q16.16 moves it outside, so one cell empties. The same states in

@@ -693,14 +693,16 @@ TEST(StepRulesQ16, PointToSegmentDistanceIsWithinOneRawOfExact) {
   EXPECT_EQ(point_to_segment_dist(z, z, z, z, z, z).raw, 0);
 }
 
-// The one (decision, action) pair of the 500 test cases whose q16 reward
-// estimate is on the other side of the collision threshold from the float
-// one (dsarl compare; README, Agreement): test case 335, t = 7.00 s, action
-// 48, human 2, the states printed with %.17g from the world. The float
-// separation is a 7.1 um penetration, under half a Q16.16 step, so even the
-// exact separation of the Q16-rounded states rounds to 0 raw, which is no
-// collision (CrowdNav's test is closest < 0). No Q16.16 result can carry it.
-TEST(StepRulesQ16, TheTestSetsThresholdPairIsBelowQ16Resolution) {
+// A collision pair below Q16 resolution: the one (decision, action) pair
+// of the 500 test cases whose q16 reward estimate was on the other side of
+// the collision threshold from the float one with the model shipped until
+// 2026-12-22 (weights/dsarl_invisible_full_schedule.json; dsarl compare):
+// test case 335, t = 7.00 s, action 48, human 2, the states printed with
+// %.17g from the world. The float separation is a 7.1 um penetration, under
+// half a Q16.16 step, so even the exact separation of the Q16-rounded states
+// rounds to 0 raw, which is no collision (CrowdNav's test is closest < 0).
+// No Q16.16 result can carry it.
+TEST(StepRulesQ16, ACollisionPairBelowQ16ResolutionCannotBeCarried) {
   const double rx = 1.6542174838172472, ry = 0.51796898084578746;
   const double hx = 1.0076929275032267, hy = 0.00054942578256866881;
   const double hvx = 0.92360466718673706, hvy = -0.38334637880325317;
@@ -718,6 +720,37 @@ TEST(StepRulesQ16, TheTestSetsThresholdPairIsBelowQ16Resolution) {
                                                q(hvy), q(radius), q(dt));
   EXPECT_GT(exact_on_q16, -0.5 / 65536);
   EXPECT_LT(exact_on_q16, 0.0);
+}
+
+// The one (decision, action) pair of the 500 test cases whose q16 reward
+// estimate is on the other side of a threshold from the float one with the
+// shipped model (weights/dsarl_invisible.json; dsarl compare; README,
+// Agreement): test case 105, t = 11.00 s, action 38, the goal. The float end
+// point is 4.9 um outside the goal radius (0.32 of a Q16.16 step); Q16.16
+// rounds the radius 0.3 up by 3.05 um and the positions by up to half a step,
+// which puts it inside: the fixed estimate is "reaching goal" (1.0), the float
+// one "nothing" (0). The robot state is printed with %.17g from the world.
+TEST(StepRulesQ16, TheTestSetsGoalPairIsWithinOneQ16StepOfTheRadius) {
+  const double rx = 0.01008179911728764, ry = 3.6746940778315675, gx = 0.0, gy = 4.0;
+  const ActionVelocity v = action_velocity(ActionSpaceSpec{}, 38, 1.0);
+  const double dt = 0.25, radius = 0.3;
+  const double end_distance = std::hypot(rx + v.vx * dt - gx, ry + v.vy * dt - gy);
+  EXPECT_GE(end_distance, radius);  // float: not at the goal
+  EXPECT_LT(end_distance - radius, 1.0 / 65536);  // within one Q16 step
+  EXPECT_GT(q(radius), radius);  // 19661 raw
+  RewardParams p;
+  p.kind = RewardKind::kPaper;
+  const double far = 100.0;
+  const StepVerdict<double> vd = evaluate_step(reward_constants<double>(p), rx, ry, radius, gx, gy, v.vx, v.vy,
+                                               static_cast<const HumanKinematics<double>*>(nullptr), 0, dt, false, far);
+  const StepVerdict<Q16> vq = evaluate_step(reward_constants<Q16>(p), as<Q16>(rx), as<Q16>(ry), as<Q16>(radius),
+                                            as<Q16>(gx), as<Q16>(gy), as<Q16>(v.vx), as<Q16>(v.vy),
+                                            static_cast<const HumanKinematics<Q16>*>(nullptr), 0, as<Q16>(dt), false,
+                                            as<Q16>(far));
+  EXPECT_NE(vd.outcome, StepOutcome::kReachGoal);
+  EXPECT_DOUBLE_EQ(vd.reward, 0.0);
+  EXPECT_EQ(vq.outcome, StepOutcome::kReachGoal);
+  EXPECT_EQ(vq.reward.raw, 65536);
 }
 
 TEST(StepRulesQ16, EvaluateStepAgreesWithDouble) {
