@@ -35,7 +35,8 @@ endfunction()
 # dsarl_generated_kernel(<target> WEIGHTS <file> PRECISION <q16|q8w16|float> [NAME <id>] [EPISODES <n>])
 # Runs `dsarl codegen` at build time and builds the generated C++ as a static
 # library <target>, which tests and benchmarks link. The output lives in the
-# build tree only.
+# build tree only, and is regenerated when the weights' content changes
+# (dsarl_content_stamp), whatever their mtime.
 function(dsarl_generated_kernel target)
   cmake_parse_arguments(G "" "WEIGHTS;PRECISION;NAME;EPISODES" "" ${ARGN})
   if(NOT G_EPISODES)
@@ -43,11 +44,12 @@ function(dsarl_generated_kernel target)
   endif()
   set(dir ${CMAKE_BINARY_DIR}/generated/${target})
   dsarl_codegen_layer_args(${G_PRECISION} layer_args)
+  dsarl_content_stamp(${G_WEIGHTS} weights_stamp)
   add_custom_command(
     OUTPUT ${dir}/${G_NAME}.cpp ${dir}/${G_NAME}.hpp ${dir}/${G_NAME}_report.md
     COMMAND dsarl codegen ${G_WEIGHTS} --out ${dir} --precision ${G_PRECISION} --name ${G_NAME}
             --calibration-episodes ${G_EPISODES} ${layer_args} --no-stack-bound --quiet
-    DEPENDS dsarl ${G_WEIGHTS}
+    DEPENDS dsarl ${weights_stamp}
     COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
     VERBATIM)
   dsarl_kernel_library(${target} ${dir}/${G_NAME}.cpp)

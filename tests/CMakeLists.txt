@@ -113,6 +113,13 @@ add_test(NAME generated_kernel_of_another_format_fails_with_regenerate_message
     -DCXX=${CMAKE_CXX_COMPILER} -DRUNTIME_INCLUDE=${CMAKE_SOURCE_DIR}/runtime/include
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/stale_kernel -P ${CMAKE_CURRENT_SOURCE_DIR}/codegen/expect_stale_kernel_error.cmake)
 
+# Kernel rules are keyed on the weights' content, not their mtime
+# (cmake/ContentStamp.cmake): a small project with one such rule.
+add_test(NAME content_stamped_rules_rerun_when_content_changes
+  COMMAND ${CMAKE_COMMAND} -DDSARL_CMAKE_DIR=${CMAKE_SOURCE_DIR}/cmake -DGENERATOR=${CMAKE_GENERATOR}
+    -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/content_stamp
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/expect_content_regeneration.cmake)
+
 # Cortex-M images (QEMU mps2-an386/an500) bit-identical with the host build.
 include(target/HostSide.cmake)
 

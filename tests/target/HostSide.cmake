@@ -15,12 +15,13 @@ foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
   set(humans ${CMAKE_MATCH_2})
   set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
   set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
+  dsarl_content_stamp(${weights} weights_stamp)
   dsarl_codegen_layer_args(${precision} layer_args)
   add_custom_command(
     OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
     COMMAND dsarl codegen ${weights} --out ${dir} --precision ${precision} --name ${kernel} --max-humans ${humans}
             --calibration-episodes 5 ${layer_args} --quiet
-    DEPENDS dsarl ${weights}
+    DEPENDS dsarl ${weights_stamp}
     COMMENT "dsarl codegen ${kernel} (target)"
     VERBATIM)
   list(APPEND dsarl_target_generated ${dir}/${kernel}.cpp)
@@ -31,10 +32,11 @@ foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
   set(humans ${CMAKE_MATCH_1})
   set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
   set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
+  dsarl_content_stamp(${weights} weights_stamp)
   add_custom_command(
     OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
     COMMAND dsarl codegen ${weights} --out ${dir} --precision float --name ${kernel} --max-humans ${humans} --quiet
-    DEPENDS dsarl ${weights}
+    DEPENDS dsarl ${weights_stamp}
     COMMENT "dsarl codegen ${kernel} (target, float)"
     VERBATIM)
   list(APPEND dsarl_target_generated ${dir}/${kernel}.cpp)
@@ -64,12 +66,13 @@ foreach(model IN LISTS DSARL_TARGET_MODELS)
   foreach(precision IN LISTS DSARL_TARGET_PRECISIONS)
     list(APPEND expected ${DSARL_TARGET_INPUTS}/expected_${model}_${precision}_h16.txt)
   endforeach()
+  dsarl_content_stamp(${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json weights_stamp)
   add_custom_command(
     OUTPUT ${DSARL_TARGET_INPUTS}/observations_${model}.cpp ${expected}
     COMMAND dsarl_target_inputs ${model} ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json
             ${DSARL_TARGET_OBSERVATIONS} ${first_case_${model}} ${DSARL_TARGET_INPUTS}
             ${model}_q16_h16 ${model}_q8w16_h16
-    DEPENDS dsarl_target_inputs ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json
+    DEPENDS dsarl_target_inputs ${weights_stamp}
     COMMENT "target inputs for ${model}: recorded observations and the host build's decisions"
     VERBATIM)
   list(APPEND dsarl_target_generated ${DSARL_TARGET_INPUTS}/observations_${model}.cpp ${expected})
