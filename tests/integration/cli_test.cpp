@@ -435,6 +435,10 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   EXPECT_EQ(card.find(begin, card.find(begin) + 1), std::string::npos) << card;  // once, after two runs
   EXPECT_NE(card.find("| DSARL | CV |"), std::string::npos) << card;
   EXPECT_NE(card.find("Evaluation (3 test cases"), std::string::npos) << card;  // the count it ran, not a fixed 500
+  // The notes' one-value entries are printed; the per-epoch losses are named, not dumped.
+  EXPECT_NE(card.find("il_loss_first_epoch = "), std::string::npos) << card;
+  EXPECT_NE(card.find("il_losses (2 entries)"), std::string::npos) << card;
+  EXPECT_EQ(card.find("\"il_losses\":["), std::string::npos) << card;
   std::stringstream text;
   text << std::ifstream(md).rdbuf();
   const std::string t = text.str();
