@@ -53,6 +53,7 @@ function(dsarl_generated_kernel target)
     COMMENT "dsarl codegen ${G_WEIGHTS} (${G_PRECISION})"
     VERBATIM)
   dsarl_kernel_library(${target} ${dir}/${G_NAME}.cpp)
+  add_dependencies(${target} ${weights_stamp_target})
 endfunction()
 
 # dsarl_kernel_library(<target> <generated .cpp>): a generated kernel as a

@@ -114,10 +114,17 @@ add_test(NAME generated_kernel_of_another_format_fails_with_regenerate_message
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/stale_kernel -P ${CMAKE_CURRENT_SOURCE_DIR}/codegen/expect_stale_kernel_error.cmake)
 
 # Kernel rules are keyed on the weights' content, not their mtime
-# (cmake/ContentStamp.cmake): a small project with one such rule.
+# (cmake/ContentStamp.cmake): a small project with one such rule, built with
+# this tree's generator and with Makefiles (what a plain `cmake -B build`
+# gives a user who does not use the presets).
 add_test(NAME content_stamped_rules_rerun_when_content_changes
   COMMAND ${CMAKE_COMMAND} -DDSARL_CMAKE_DIR=${CMAKE_SOURCE_DIR}/cmake -DGENERATOR=${CMAKE_GENERATOR}
     -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/content_stamp
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/expect_content_regeneration.cmake)
+find_program(DSARL_GNU_MAKE NAMES make gmake REQUIRED)  # build-essential (.ci/deps.sh)
+add_test(NAME content_stamped_rules_rerun_when_content_changes_makefiles
+  COMMAND ${CMAKE_COMMAND} -DDSARL_CMAKE_DIR=${CMAKE_SOURCE_DIR}/cmake "-DGENERATOR=Unix Makefiles"
+    -DMAKE_PROGRAM=${DSARL_GNU_MAKE} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/content_stamp_makefiles
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/expect_content_regeneration.cmake)
 
 # Cortex-M images (QEMU mps2-an386/an500) bit-identical with the host build.

@@ -8,6 +8,7 @@ include(${CMAKE_CURRENT_LIST_DIR}/Kernels.cmake)
 set(DSARL_TARGET_INPUTS ${CMAKE_BINARY_DIR}/target_inputs)
 
 set(dsarl_target_generated "")
+set(dsarl_target_stamps "")  # the targets that consume these rules depend on them (cmake/ContentStamp.cmake)
 foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
   dsarl_target_kernel_model(${kernel} model)
   string(REGEX MATCH "_(q16|q8w16)_h([0-9]+)$" _ ${kernel})
@@ -16,6 +17,7 @@ foreach(kernel IN LISTS DSARL_TARGET_KERNELS)
   set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
   set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
   dsarl_content_stamp(${weights} weights_stamp)
+  list(APPEND dsarl_target_stamps ${weights_stamp_target})
   dsarl_codegen_layer_args(${precision} layer_args)
   add_custom_command(
     OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
@@ -33,6 +35,7 @@ foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
   set(dir ${DSARL_TARGET_INPUTS}/kernels/${kernel})
   set(weights ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json)
   dsarl_content_stamp(${weights} weights_stamp)
+  list(APPEND dsarl_target_stamps ${weights_stamp_target})
   add_custom_command(
     OUTPUT ${dir}/${kernel}.cpp ${dir}/${kernel}.hpp ${dir}/${kernel}_report.md ${dir}/${kernel}_report.json
     COMMAND dsarl codegen ${weights} --out ${dir} --precision float --name ${kernel} --max-humans ${humans} --quiet
@@ -50,6 +53,7 @@ foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)
   target_link_libraries(dsarl_target_host_${kernel} PUBLIC dsarl_runtime)
   target_compile_options(dsarl_target_host_${kernel} PRIVATE -fno-exceptions -fno-rtti)
   dsarl_warnings(dsarl_target_host_${kernel})
+  add_dependencies(dsarl_target_host_${kernel} ${dsarl_target_stamps})
 endforeach()
 add_executable(dsarl_target_inputs ${CMAKE_CURRENT_LIST_DIR}/make_target_inputs.cpp)
 target_include_directories(dsarl_target_inputs PRIVATE ${CMAKE_CURRENT_LIST_DIR})
@@ -67,6 +71,7 @@ foreach(model IN LISTS DSARL_TARGET_MODELS)
     list(APPEND expected ${DSARL_TARGET_INPUTS}/expected_${model}_${precision}_h16.txt)
   endforeach()
   dsarl_content_stamp(${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json weights_stamp)
+  list(APPEND dsarl_target_stamps ${weights_stamp_target})
   add_custom_command(
     OUTPUT ${DSARL_TARGET_INPUTS}/observations_${model}.cpp ${expected}
     COMMAND dsarl_target_inputs ${model} ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json
@@ -78,6 +83,8 @@ foreach(model IN LISTS DSARL_TARGET_MODELS)
   list(APPEND dsarl_target_generated ${DSARL_TARGET_INPUTS}/observations_${model}.cpp ${expected})
 endforeach()
 add_custom_target(dsarl_target_inputs_all ALL DEPENDS ${dsarl_target_generated})
+list(REMOVE_DUPLICATES dsarl_target_stamps)
+add_dependencies(dsarl_target_inputs_all ${dsarl_target_stamps})
 
 find_program(DSARL_ARM_GXX arm-none-eabi-g++)
 option(DSARL_TARGET_IMAGES "Host build: cross-build the Cortex-M images and test them under QEMU" ON)
