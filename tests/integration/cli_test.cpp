@@ -281,7 +281,8 @@ TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
 
 // OpenBLAS 0.3.21 takes some CPUs it does not know for a Prescott and runs
 // SSE3 kernels (~3x slower here); dsarl re-executes itself with the kernels
-// the CPU's flags allow, unless the user chose OPENBLAS_CORETYPE.
+// the CPU's flags allow, unless the user chose OPENBLAS_CORETYPE, and notes a
+// chosen core narrower than the CPU.
 TEST(CliTrain, RunsTheOpenBlasKernelsThisCpuHas) {
   const auto dir = temp_dir();
   std::ofstream(dir / "tiny_blas.json") << R"({"il_episodes": 2, "il_epochs": 1, "rl_episodes": 0, "val_cases": 0})";
@@ -310,6 +311,15 @@ TEST(CliTrain, RunsTheOpenBlasKernelsThisCpuHas) {
   r = run_program(std::string("OPENBLAS_CORETYPE=Prescott ") + DSARL_CLI, args);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(core_of(r), "Prescott") << r.output;
+  // The user's choice stands, but when it is narrower than the CPU, a note says so.
+  const std::string note = "[train] note: OPENBLAS_CORETYPE=Prescott holds OpenBLAS to Prescott kernels";
+  if (__builtin_cpu_supports("avx")) {
+    EXPECT_NE(r.output.find(note), std::string::npos) << r.output;
+  }
+  // OpenBLAS's own choice (or ours, after the re-execution) gets no note.
+  r = run_program(std::string("env -u OPENBLAS_CORETYPE ") + DSARL_CLI, args);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("[train] note: OPENBLAS_CORETYPE"), std::string::npos) << r.output;
 }
 
 // A checkpoint without its replay memory (dsarl slim-checkpoint), the way a

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include "dsarl/model/model.hpp"
+#include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/trainer.hpp"
 #include <nlohmann/json.hpp>
 
@@ -164,6 +165,19 @@ TEST(Trainer, BadConfigsAreClearErrors) {
   }
   EXPECT_THROW(schedule_from_json(nlohmann::json{{"il_epocs", 3}}), sim::ConfigError);
   EXPECT_THROW(schedule_from_json(nlohmann::json{{"batch_size", 0}}), sim::ConfigError);
+}
+
+// The note about a narrow OPENBLAS_CORETYPE compares these tiers.
+TEST(OpenBlasCore, CoreNamesMapToTheirInstructionSets) {
+  EXPECT_EQ(openblas_core_vector_tier("Cooperlake"), 3);
+  EXPECT_EQ(openblas_core_vector_tier("SkylakeX"), 3);
+  EXPECT_EQ(openblas_core_vector_tier("Haswell"), 2);
+  EXPECT_EQ(openblas_core_vector_tier("Zen"), 2);
+  EXPECT_EQ(openblas_core_vector_tier("Sandybridge"), 1);
+  EXPECT_EQ(openblas_core_vector_tier("Prescott"), 0);
+  EXPECT_EQ(openblas_core_vector_tier(""), 0);
+  __builtin_cpu_init();
+  EXPECT_EQ(cpu_vector_tier() >= 2, __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"));
 }
 
 }  // namespace

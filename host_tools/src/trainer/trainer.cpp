@@ -867,6 +867,8 @@ TrainResult train(const TrainOptions& options) {
   // The kernels decide the speed and the rounding (so the weights bit for bit).
   std::fprintf(stderr, "[train] OpenBLAS core: %s, %d thread%s\n", *openblas_core_name() ? openblas_core_name() : "(none)",
                options.threads, options.threads == 1 ? "" : "s");
+  const std::string blas_note = openblas_core_note();
+  if (!blas_note.empty()) std::fprintf(stderr, "[train] note: %s\n", blas_note.c_str());
   Trainer t(options);
   return t.run();
 }

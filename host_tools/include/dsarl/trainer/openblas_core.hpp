@@ -8,6 +8,8 @@
 // CPU's own feature flags and executes itself again.
 #pragma once
 
+#include <string>
+
 namespace dsarl::trainer {
 
 // The OpenBLAS core in use ("Prescott", "SkylakeX", ...), or "" when the
@@ -24,6 +26,17 @@ bool choose_openblas_core_for_this_cpu();
 // it chose. Returns only if there was nothing to do or the exec failed (then
 // with a note on stderr: the program runs, slower).
 void reexec_with_openblas_core_if_needed(char** argv);
+
+// The widest vector extension kernels named `core` use: 3 AVX-512, 2 AVX2 +
+// FMA, 1 AVX, 0 SSE or unknown. cpu_vector_tier(): the same for this CPU.
+int openblas_core_vector_tier(const char* core);
+int cpu_vector_tier();
+
+// One line for the user when OPENBLAS_CORETYPE holds OpenBLAS to narrower
+// kernels than this CPU runs, else "". Why: this dev machine's environment
+// sets Haswell on an AVX-512 CPU, which costs about 1.3x in training time
+// (README, Tools), and a user's choice is kept, so we say so instead.
+std::string openblas_core_note();
 
 // OpenBLAS runs its own thread pool beside torch's (torch::set_num_threads
 // does not size it); at our matrix sizes the two fight (3x slower on 2
