@@ -82,6 +82,12 @@ foreach(kernel IN LISTS DSARL_TARGET_FLOAT_KERNELS)
   dsarl_target_image(measure_${kernel} measure_float_on_target.cpp ${kernel} ${model})
 endforeach()
 
+# SysTick, the clock of every image, never steps back across wraps.
+add_executable(systick_on_target systick_on_target.cpp)
+target_link_libraries(systick_on_target PRIVATE dsarl_mps2)
+set_target_properties(systick_on_target PROPERTIES SUFFIX .elf)
+dsarl_warnings(systick_on_target)
+
 # The no-heap check must be able to fail: an image that calls malloc, built
 # only by the test that expects its link to fail.
 add_executable(malloc_probe malloc_probe.cpp)

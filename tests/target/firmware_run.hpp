@@ -13,7 +13,8 @@
 // host. The CTest runs of QEMU have no -icount, so SysTick follows the host
 // machine's time there; the decision budget is therefore set beyond reach
 // (kNoBudget) on both sides, so that it cannot turn a policy command into a
-// safe-stop on a loaded machine. The command frame has no time field (ID,
+// safe-stop on a loaded machine, and SysTick::now() never steps back, which
+// would make a decision look 2^64 us long (systick_on_target.cpp). The command frame has no time field (ID,
 // velocity, action, mode, sequence echo, counter, CRC), and the status frame,
 // which carries the decision time, is not sent (on_period is not called), so
 // every compared byte is independent of the clocks. The budget check itself
