@@ -7,6 +7,7 @@
 // (target_m7_sarl_q8w16_h16_same_as_host, once, beside a training run).
 #include <cstdint>
 
+#include "decision_text.hpp"
 #include "entry.hpp"
 #include "semihosting.hpp"
 #include "systick.hpp"
@@ -16,16 +17,7 @@ namespace {
 constexpr std::uint64_t kPeriod = std::uint64_t{1} << 24;  // ticks per wrap
 constexpr std::uint64_t kWraps = 4;                         // about 2.7 s of host time without -icount
 
-char* put_uint(char* p, std::uint64_t v) {
-  char digits[20];
-  int n = 0;
-  do {
-    digits[n++] = static_cast<char>('0' + v % 10);
-    v /= 10;
-  } while (v != 0);
-  while (n > 0) *p++ = digits[--n];
-  return p;
-}
+dsarl_target::LineBuffer g_line;
 
 }  // namespace
 
@@ -43,16 +35,13 @@ int target_main() {
     }
     last = t;
   }
-  char line[128];
-  char* p = line;
-  for (const char* s = "systick reads "; *s != '\0'; ++s) *p++ = *s;
-  p = put_uint(p, reads);
-  for (const char* s = " backwards "; *s != '\0'; ++s) *p++ = *s;
-  p = put_uint(p, backwards);
-  for (const char* s = " largest_step_back "; *s != '\0'; ++s) *p++ = *s;
-  p = put_uint(p, largest_step_back);
-  *p++ = '\n';
-  *p = '\0';
-  dsarl_target::write(line);
+  g_line.text("systick reads");
+  g_line.field(static_cast<std::int64_t>(reads));
+  g_line.text(" backwards");
+  g_line.field(static_cast<std::int64_t>(backwards));
+  g_line.text(" largest_step_back");
+  g_line.field(static_cast<std::int64_t>(largest_step_back));
+  g_line.text("\n");
+  dsarl_target::write(g_line.c_str());
   return backwards == 0 ? 0 : 1;
 }
