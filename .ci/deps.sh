@@ -9,8 +9,9 @@ packages=(
   nlohmann-json3-dev libcli11-dev libeigen3-dev
   libtorch-dev libopenblas0-pthread python3-torch
   python3-can can-utils iproute2
+  slurm-wlm munge
   qemu-system-x86 busybox-static cpio
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib qemu-system-arm
 )
 
