@@ -1,9 +1,10 @@
 add_executable(dsarl_bench_world world_bench.cpp)
-target_link_libraries(dsarl_bench_world PRIVATE dsarl_sim benchmark::benchmark)
+target_link_libraries(dsarl_bench_world PRIVATE dsarl_world benchmark::benchmark)
 dsarl_warnings(dsarl_bench_world)
 
 # A smoke run so the suite notices a broken benchmark; it measures nothing.
 add_test(NAME bench_world_smoke COMMAND dsarl_bench_world --benchmark_min_time=0.001)
+set_tests_properties(bench_world_smoke PROPERTIES LABELS bench)
 
 # Decision latency: generated kernel vs reference fixed point vs float vs libtorch.
 dsarl_generated_kernel(dsarl_bench_kernel_q16 WEIGHTS ${CMAKE_SOURCE_DIR}/weights/dsarl_invisible.json
@@ -23,6 +24,7 @@ if(Torch_FOUND)
 endif()
 dsarl_warnings(dsarl_bench_decide)
 add_test(NAME bench_decide_smoke COMMAND dsarl_bench_decide --benchmark_min_time=0.001)
+set_tests_properties(bench_decide_smoke PROPERTIES LABELS bench)
 
 if(Torch_FOUND)
   # Training throughput: seconds per IL epoch and per RL episode.

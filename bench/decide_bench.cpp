@@ -11,7 +11,7 @@
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/joint_state.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/runtime/qnet_reference.hpp"
+#include "dsarl/runtime/nn/qnet_reference.hpp"
 #include "dsarl_invisible_float.hpp"
 #include "dsarl_invisible_q16.hpp"
 #include "dsarl_invisible_q8w16.hpp"

@@ -39,8 +39,12 @@ void BM_IlEpoch(benchmark::State& state) {
     state.SetIterationTime(r.il_epoch_seconds);
   }
 }
-BENCHMARK(BM_IlEpoch)->Arg(static_cast<int>(dsarl::model::PolicyKind::kSarl))->Arg(static_cast<int>(dsarl::model::PolicyKind::kDsarl))
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_IlEpoch)
+    ->Arg(static_cast<int>(dsarl::model::PolicyKind::kSarl))
+    ->Arg(static_cast<int>(dsarl::model::PolicyKind::kDsarl))
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 // One RL episode with CrowdNav's 100 batches of 100 (epsilon 0.5 at the start).
 void BM_RlEpisode(benchmark::State& state) {
@@ -50,8 +54,12 @@ void BM_RlEpisode(benchmark::State& state) {
     state.SetIterationTime(r.rl_episode_seconds);
   }
 }
-BENCHMARK(BM_RlEpisode)->Arg(static_cast<int>(dsarl::model::PolicyKind::kSarl))->Arg(static_cast<int>(dsarl::model::PolicyKind::kDsarl))
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RlEpisode)
+    ->Arg(static_cast<int>(dsarl::model::PolicyKind::kSarl))
+    ->Arg(static_cast<int>(dsarl::model::PolicyKind::kDsarl))
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

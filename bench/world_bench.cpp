@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace {
 

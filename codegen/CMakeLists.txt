@@ -17,7 +17,7 @@ target_include_directories(dsarl_codegen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 include(${PROJECT_SOURCE_DIR}/cmake/CortexM.cmake)
 configure_file(src/cortex_m_build.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/config/cortex_m_build.hpp @ONLY)
 target_include_directories(dsarl_codegen PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/config)
-target_link_libraries(dsarl_codegen PUBLIC dsarl_tools dsarl_runtime)
+target_link_libraries(dsarl_codegen PUBLIC dsarl_model dsarl_runtime)
 dsarl_warnings(dsarl_codegen)
 
 # dsarl_codegen_layer_args(<precision> <out var>): the kernels built for
@@ -68,10 +68,14 @@ function(dsarl_kernel_library target source)
   dsarl_warnings(${target})
 endfunction()
 
-# Diagnostic: per-tensor error and saturation of the q16 reference engine
-# against a double forward pass of the float network, decision by decision
-# (docs/ARCHITECTURE.md, Quantization). Not part of the product.
+# Diagnostic, not part of the product, built only with -DDSARL_DIAG_TOOLS=ON:
+# per-tensor error and saturation of the q16 reference engine against a
+# double forward pass of the float network, decision by decision
+# (docs/ARCHITECTURE.md, Quantization).
 #   dsarl_diag_qerr WEIGHTS CASES [HEADROOM FIRST EXPLORATION EPISODES CHANNEL_FLOOR]
-add_executable(dsarl_diag_qerr tools/diag_qerr.cpp)
-target_link_libraries(dsarl_diag_qerr PRIVATE dsarl_codegen)
-dsarl_warnings(dsarl_diag_qerr)
+option(DSARL_DIAG_TOOLS "Build codegen/tools/ (dsarl_diag_qerr), diagnostics not part of the product" OFF)
+if(DSARL_DIAG_TOOLS)
+  add_executable(dsarl_diag_qerr tools/diag_qerr.cpp)
+  target_link_libraries(dsarl_diag_qerr PRIVATE dsarl_codegen)
+  dsarl_warnings(dsarl_diag_qerr)
+endif()

@@ -6,15 +6,15 @@
 #include "dsarl/codegen/int16_choice.hpp"
 
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/runtime/fixed_lookahead.hpp"
-#include "dsarl/sim/episode.hpp"
+#include "dsarl/runtime/lookahead/fixed_lookahead.hpp"
+#include "dsarl/world/episode.hpp"
 
 namespace dsarl::codegen {
 
-std::shared_ptr<const QuantizedPolicy> quantize_in_memory(const model::Model& m, Precision precision,
-                                                         const CalibrationOptions& calibration, int max_humans,
-                                                         const std::function<void(std::uint32_t, std::uint32_t)>& progress,
-                                                         const std::function<void(const Int16Trial&)>& on_trial) {
+std::shared_ptr<const QuantizedPolicy> quantize_in_memory(
+    const model::Model& m, Precision precision, const CalibrationOptions& calibration, int max_humans,
+    const std::function<void(std::uint32_t, std::uint32_t)>& progress,
+    const std::function<void(const Int16Trial&)>& on_trial) {
   check_int16_layers(m, calibration.int16_layers);  // a typo costs no calibration run
   if (precision == Precision::kQ8W16 && calibration.choose_int16_layers && !calibration.int16_layers.empty()) {
     throw CodegenError("q8w16: int16 layers given and to be chosen: give them or choose them (choose_int16_layers)");
@@ -33,9 +33,13 @@ namespace {
 
 class ComparingPolicy final : public sim::RobotPolicy {
  public:
-  ComparingPolicy(const model::Model& m, const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+  ComparingPolicy(const model::Model& m,
+                  const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
                   std::vector<EngineAgreement>& out)
-      : float_(m, std::make_shared<model::FloatValueFunction>(m)), engines_(engines), out_(out), sums_(engines.size(), 0.0),
+      : float_(m, std::make_shared<model::FloatValueFunction>(m)),
+        engines_(engines),
+        out_(out),
+        sums_(engines.size(), 0.0),
         counts_(engines.size(), 0) {
     float_.set_lookahead(model::LookaheadMode::kConstantVelocity);
   }
@@ -58,7 +62,8 @@ class ComparingPolicy final : public sim::RobotPolicy {
       q::Decision scratch{};
       const q::Policy* fixed = engines_[e].second->fixed_policy();
       const float* float_rewards = engines_[e].second->reward_estimates();
-      const bool prepared = fixed != nullptr ? q::begin_decision(*fixed, obs_, scratch, *ctx_) : float_rewards != nullptr;
+      const bool prepared =
+          fixed != nullptr ? q::begin_decision(*fixed, obs_, scratch, *ctx_) : float_rewards != nullptr;
       const std::vector<double>& fr = float_.action_rewards();
       for (std::size_t k = 0; k < fv.size(); ++k) {
         const double fixed_value = std::ldexp(decision_.values[k], -q::kValueFracBits);
@@ -68,9 +73,9 @@ class ComparingPolicy final : public sim::RobotPolicy {
         ++counts_[e];
         ++a.actions;
         if (prepared && k < fr.size()) {
-          const double fixed_reward = fixed != nullptr
-                                          ? q::action_features(*fixed, *ctx_, static_cast<int>(k), rows_, 14).to_double()
-                                          : static_cast<double>(float_rewards[k]);
+          const double fixed_reward =
+              fixed != nullptr ? q::action_features(*fixed, *ctx_, static_cast<int>(k), rows_, 14).to_double()
+                               : static_cast<double>(float_rewards[k]);
           if (std::fabs(fixed_reward - fr[k]) > 0.01) {
             if (a.reward_mismatches++ == 0) {
               a.first_mismatch_case = world.case_index();
@@ -107,16 +112,16 @@ class ComparingPolicy final : public sim::RobotPolicy {
   std::vector<long long> counts_;
   q::Observation obs_{};
   q::Decision decision_{};
-  std::unique_ptr<q::DecisionContext<q::kObservationCapacity>> ctx_ = std::make_unique<q::DecisionContext<q::kObservationCapacity>>();
+  std::unique_ptr<q::DecisionContext<q::kObservationCapacity>> ctx_ =
+      std::make_unique<q::DecisionContext<q::kObservationCapacity>>();
   std::int16_t rows_[q::kObservationCapacity * 14] = {};
 };
 
 }  // namespace
 
-std::vector<EngineAgreement> compare_engines(const model::Model& m,
-                                             const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
-                                             const CompareOptions& options,
-                                             const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
+std::vector<EngineAgreement> compare_engines(
+    const model::Model& m, const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+    const CompareOptions& options, const std::function<void(std::uint32_t, std::uint32_t)>& progress) {
   std::vector<EngineAgreement> out(engines.size());
   for (std::size_t e = 0; e < engines.size(); ++e) out[e].engine = engines[e].first;
   ComparingPolicy policy(m, engines, out);

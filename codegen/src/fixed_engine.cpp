@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "dsarl/runtime/qnet_hoisted.hpp"
-#include "dsarl/runtime/qnet_reference.hpp"
+#include "dsarl/runtime/nn/qnet_hoisted.hpp"
+#include "dsarl/runtime/nn/qnet_reference.hpp"
 
 namespace dsarl::codegen {
 
@@ -27,7 +27,9 @@ class ReferenceEngine final : public DecisionEngine {
  public:
   explicit ReferenceEngine(std::shared_ptr<const QuantizedPolicy> t)
       : tables_(std::move(t)), ws_(std::make_unique<q::ReferenceWorkspace<kHostMaxHumans>>()) {}
-  void decide(const q::Observation& obs, q::Decision& out) override { q::decide_reference(tables_->policy, obs, out, *ws_); }
+  void decide(const q::Observation& obs, q::Decision& out) override {
+    q::decide_reference(tables_->policy, obs, out, *ws_);
+  }
   const q::Policy* fixed_policy() const override { return &tables_->policy; }
 
  private:
@@ -40,7 +42,9 @@ class HoistedEngine final : public DecisionEngine {
   using Workspace = q::HoistedWorkspace<kHostMaxHumans, q::kMaxLayerWidth, q::kMaxInputDim - kJointDim, 4>;
   explicit HoistedEngine(std::shared_ptr<const QuantizedPolicy> t)
       : tables_(std::move(t)), ws_(std::make_unique<Workspace>()) {}
-  void decide(const q::Observation& obs, q::Decision& out) override { q::decide_hoisted(tables_->policy, obs, out, *ws_); }
+  void decide(const q::Observation& obs, q::Decision& out) override {
+    q::decide_hoisted(tables_->policy, obs, out, *ws_);
+  }
   const q::Policy* fixed_policy() const override { return &tables_->policy; }
 
  private:
@@ -52,7 +56,9 @@ class HoistedEngine final : public DecisionEngine {
 bool to_observation(const sim::FullState& r, const std::vector<sim::ObservableState>& humans, q::Observation& out,
                     std::string* error) {
   if (humans.size() > static_cast<std::size_t>(q::kObservationCapacity)) {
-    if (error) *error = std::to_string(humans.size()) + " humans exceed the observation capacity of " + std::to_string(q::kObservationCapacity);
+    if (error)
+      *error = std::to_string(humans.size()) + " humans exceed the observation capacity of " +
+               std::to_string(q::kObservationCapacity);
     return false;
   }
   q::ObservedRobot& o = out.robot;

@@ -24,7 +24,8 @@ void record(Ranges* r, const std::string& name, const float* x, int n) {
   if (r == nullptr) return;
   std::vector<double>& m = r->max_abs[name];
   if (m.size() < static_cast<std::size_t>(n)) m.resize(static_cast<std::size_t>(n), 0.0);
-  for (int k = 0; k < n; ++k) m[static_cast<std::size_t>(k)] = std::max(m[static_cast<std::size_t>(k)], static_cast<double>(std::fabs(x[k])));
+  for (int k = 0; k < n; ++k)
+    m[static_cast<std::size_t>(k)] = std::max(m[static_cast<std::size_t>(k)], static_cast<double>(std::fabs(x[k])));
 }
 }  // namespace
 
@@ -79,7 +80,8 @@ float FloatGraph::value(const float* rows, int n, Ranges* ranges) const {
   const int ed = mlp1_.back().out;
   const int pd = mlp2_.back().out;
   if (ranges != nullptr) {
-    if (ranges->input_max.size() < static_cast<std::size_t>(dim)) ranges->input_max.resize(static_cast<std::size_t>(dim), 0.0);
+    if (ranges->input_max.size() < static_cast<std::size_t>(dim))
+      ranges->input_max.resize(static_cast<std::size_t>(dim), 0.0);
     for (int i = 0; i < n; ++i) {
       for (int k = 0; k < dim; ++k) {
         double& m = ranges->input_max[static_cast<std::size_t>(k)];
@@ -125,7 +127,8 @@ float FloatGraph::value(const float* rows, int n, Ranges* ranges) const {
     model::stable_softmax(beta.data(), n, wb.data());
     std::vector<float> d(static_cast<std::size_t>(pd), 0.0f);
     for (int i = 0; i < n; ++i) {
-      for (int k = 0; k < pd; ++k) d[static_cast<std::size_t>(k)] += wb[static_cast<std::size_t>(i)] * e[static_cast<std::size_t>(i * ed + k)];
+      for (int k = 0; k < pd; ++k)
+        d[static_cast<std::size_t>(k)] += wb[static_cast<std::size_t>(i)] * e[static_cast<std::size_t>(i * ed + k)];
     }
     for (int k = 0; k < pd; ++k) crowd[k] = (crowd[k] + d[static_cast<std::size_t>(k)]) / 2.0f;
   }

@@ -97,7 +97,8 @@ Int16Choice choose_int16_layers(const model::Model& m, const Calibration& calibr
     const std::vector<Int16Trial> round = measure(sets);
     const Int16Trial* pick = &round.front();
     for (const Int16Trial& t : round) {
-      if (t.agreement > pick->agreement || (t.agreement == pick->agreement && t.int8_weights > pick->int8_weights)) pick = &t;
+      if (t.agreement > pick->agreement || (t.agreement == pick->agreement && t.int8_weights > pick->int8_weights))
+        pick = &t;
     }
     best = *pick;
   }

@@ -5,9 +5,9 @@
 #include <limits>
 
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/runtime/action_space.hpp"
-#include "dsarl/runtime/kernels.hpp"
-#include "dsarl/sim/episode.hpp"
+#include "dsarl/runtime/lookahead/action_space.hpp"
+#include "dsarl/runtime/nn/kernels.hpp"
+#include "dsarl/world/episode.hpp"
 
 namespace dsarl::codegen {
 
@@ -96,7 +96,8 @@ Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
 }
 
 q::Multiplier make_multiplier(double real, const std::string& what) {
-  if (!(real > 0.0) || !std::isfinite(real)) throw CodegenError(what + ": multiplier " + std::to_string(real) + " is not a positive number");
+  if (!(real > 0.0) || !std::isfinite(real))
+    throw CodegenError(what + ": multiplier " + std::to_string(real) + " is not a positive number");
   int e = 0;
   const double frac = std::frexp(real, &e);  // real = frac * 2^e, frac in [0.5, 1)
   std::int64_t mult = static_cast<std::int64_t>(round_half_up(frac * 32768.0));
@@ -143,9 +144,12 @@ struct Builder {
     const model::Tensor& b = m.tensors.at(name + ".bias");
     const int out = w.shape[0];
     const int in = w.shape[1];
-    if (static_cast<int>(in_scale.size()) != in) throw CodegenError(name + ": input width " + std::to_string(in) + " does not match the graph (" + std::to_string(in_scale.size()) + ")");
+    if (static_cast<int>(in_scale.size()) != in)
+      throw CodegenError(name + ": input width " + std::to_string(in) + " does not match the graph (" +
+                         std::to_string(in_scale.size()) + ")");
     if (out > q::kMaxLayerWidth || in > 2 * q::kMaxLayerWidth) {
-      throw CodegenError(name + ": " + std::to_string(out) + "x" + std::to_string(in) + " exceeds the engine's width limit " + std::to_string(q::kMaxLayerWidth));
+      throw CodegenError(name + ": " + std::to_string(out) + "x" + std::to_string(in) +
+                         " exceeds the engine's width limit " + std::to_string(q::kMaxLayerWidth));
     }
     const bool wide = precision == Precision::kQ16 || keeps_int16(name);
     const double qmax = wide ? 32767.0 : 127.0;
@@ -157,7 +161,9 @@ struct Builder {
     rep.out = out;
     rep.weight_type = wide ? "int16" : "int8";
     rep.relu = relu;
-    if (static_cast<int>(out_scale.size()) != out) throw CodegenError(name + ": calibration has " + std::to_string(out_scale.size()) + " channels, the layer " + std::to_string(out));
+    if (static_cast<int>(out_scale.size()) != out)
+      throw CodegenError(name + ": calibration has " + std::to_string(out_scale.size()) + " channels, the layer " +
+                         std::to_string(out));
     rep.out_scale_min = *std::min_element(out_scale.begin(), out_scale.end());
     rep.out_scale_max = *std::max_element(out_scale.begin(), out_scale.end());
     rep.out_format = out_value ? "Q8.24" : "int16";
@@ -166,8 +172,10 @@ struct Builder {
     for (int c = 0; c < out; ++c) {
       double mx = 0.0;
       for (int k = 0; k < in; ++k) {
-        const double v = static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
-        if (!std::isfinite(v)) throw CodegenError(name + ".weight[" + std::to_string(c) + "][" + std::to_string(k) + "] is not finite");
+        const double v =
+            static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
+        if (!std::isfinite(v))
+          throw CodegenError(name + ".weight[" + std::to_string(c) + "][" + std::to_string(k) + "] is not finite");
         mx = std::max(mx, std::fabs(v));
       }
       const double target = out_scale[static_cast<std::size_t>(c)];
@@ -176,7 +184,8 @@ struct Builder {
       rep.weight_scale_max = std::max(rep.weight_scale_max, sw);
       double bound = 0.0;
       for (int k = 0; k < in; ++k) {
-        const double v = static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
+        const double v =
+            static_cast<double>(w.data[static_cast<std::size_t>(c) * in + k]) * in_scale[static_cast<std::size_t>(k)];
         double q = round_half_up(v / sw);
         if (std::fabs(q) > qmax) {
           q = std::clamp(q, -qmax, qmax);
@@ -192,13 +201,16 @@ struct Builder {
       const double bias = static_cast<double>(b.data[static_cast<std::size_t>(c)]);
       if (!std::isfinite(bias)) throw CodegenError(name + ".bias[" + std::to_string(c) + "] is not finite");
       const double bq = round_half_up(bias / sw);
-      if (std::fabs(bq) > std::ldexp(1.0, 46)) throw CodegenError(name + ".bias[" + std::to_string(c) + "] is out of range for its format (" + std::to_string(bias) + ")");
+      if (std::fabs(bq) > std::ldexp(1.0, 46))
+        throw CodegenError(name + ".bias[" + std::to_string(c) + "] is out of range for its format (" +
+                           std::to_string(bias) + ")");
       L.bias.push_back(static_cast<std::int64_t>(bq));
       bound += std::fabs(bq);
       worst_bound = std::max(worst_bound, bound);
       L.requant.push_back(make_multiplier(sw / target, name + " channel " + std::to_string(c)));
     }
-    if (worst_bound >= std::ldexp(1.0, 47)) throw CodegenError(name + ": accumulator bound 2^" + std::to_string(std::log2(worst_bound)) + " exceeds 2^47");
+    if (worst_bound >= std::ldexp(1.0, 47))
+      throw CodegenError(name + ": accumulator bound 2^" + std::to_string(std::log2(worst_bound)) + " exceeds 2^47");
     rep.accumulator_bound_log2 = std::log2(std::max(worst_bound, 1.0));
     rep.int32_accumulate = !wide && worst_bound < std::ldexp(1.0, 31);
     L.view = q::DenseLayer{};  // the tables' pointers are set once the vectors stop moving
@@ -234,8 +246,9 @@ struct Builder {
       const bool relu = !last || last_relu;
       const bool value_out = last && value_head;
       const int width = m.tensors.at(lname + ".weight").shape[0];
-      std::vector<double> s_out = value_out ? std::vector<double>(static_cast<std::size_t>(width), std::ldexp(1.0, -q::kValueFracBits))
-                                            : activation_scale(name + "." + std::to_string(k));
+      std::vector<double> s_out =
+          value_out ? std::vector<double>(static_cast<std::size_t>(width), std::ldexp(1.0, -q::kValueFracBits))
+                    : activation_scale(name + "." + std::to_string(k));
       t.layers.push_back(layer(lname, in_scale, s_out, relu, value_out));
       in_scale = s_out;
     }
@@ -304,20 +317,25 @@ void check_supported(const model::Model& m, int max_humans) {
   FloatGraph check(m);  // throws for unsupported architectures
   const model::Architecture& a = m.arch;
   if (max_humans < 1 || max_humans > q::kObservationCapacity) {
-    throw CodegenError("max humans " + std::to_string(max_humans) + " is outside 1.." + std::to_string(q::kObservationCapacity));
+    throw CodegenError("max humans " + std::to_string(max_humans) + " is outside 1.." +
+                       std::to_string(q::kObservationCapacity));
   }
   if (m.actions.count() > q::kMaxDecisionActions) {
-    throw CodegenError("action space of " + std::to_string(m.actions.count()) + " actions exceeds the engine's " + std::to_string(q::kMaxDecisionActions));
+    throw CodegenError("action space of " + std::to_string(m.actions.count()) + " actions exceeds the engine's " +
+                       std::to_string(q::kMaxDecisionActions));
   }
-  if (a.input_dim() > q::kMaxInputDim) throw CodegenError("input width " + std::to_string(a.input_dim()) + " exceeds " + std::to_string(q::kMaxInputDim));
+  if (a.input_dim() > q::kMaxInputDim)
+    throw CodegenError("input width " + std::to_string(a.input_dim()) + " exceeds " + std::to_string(q::kMaxInputDim));
   // A model trained with the oracle lookahead is not an error: a board can
   // only run constant velocity; the reports say so.
   const int ed = a.mlp1.back();
   const int pd = a.mlp2.back();
   if (a.kind == model::PolicyKind::kDsarl && ed != pd) {
-    throw CodegenError("mlp1 output (" + std::to_string(ed) + ") and mlp2 output (" + std::to_string(pd) + ") must be equal for DSARL's (c + d) / 2");
+    throw CodegenError("mlp1 output (" + std::to_string(ed) + ") and mlp2 output (" + std::to_string(pd) +
+                       ") must be equal for DSARL's (c + d) / 2");
   }
-  if (a.attention.back() != 1 || a.mlp3.back() != 1 || (a.kind == model::PolicyKind::kDsarl && a.attention2.back() != 1)) {
+  if (a.attention.back() != 1 || a.mlp3.back() != 1 ||
+      (a.kind == model::PolicyKind::kDsarl && a.attention2.back() != 1)) {
     throw CodegenError("attention and mlp3 must end in one output");
   }
 }
@@ -328,7 +346,8 @@ void check_int16_layers(const model::Model& m, const std::vector<std::string>& n
     std::string layers;
     for (const auto& entry : m.tensors) {
       const std::string& t = entry.first;
-      if (t.size() > 7 && t.compare(t.size() - 7, 7, ".weight") == 0) layers += (layers.empty() ? "" : ", ") + t.substr(0, t.size() - 7);
+      if (t.size() > 7 && t.compare(t.size() - 7, 7, ".weight") == 0)
+        layers += (layers.empty() ? "" : ", ") + t.substr(0, t.size() - 7);
     }
     throw CodegenError("int16 layers: the model has no MLP or layer '" + n + "' (its layers: " + layers + ")");
   }
@@ -396,8 +415,11 @@ std::unique_ptr<QuantizedPolicy> quantize(const model::Model& m, Precision preci
   const double half = dsarl ? 0.5 : 1.0;  // k = (c + d) / 2
   for (int k = 0; k < pd; ++k) {
     const std::size_t c = static_cast<std::size_t>(k);
-    qp->crowd_from_p.push_back(make_multiplier(s_p[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (c) channel " + std::to_string(k)));
-    if (dsarl) qp->crowd_from_e.push_back(make_multiplier(s_e[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (d) channel " + std::to_string(k)));
+    qp->crowd_from_p.push_back(
+        make_multiplier(s_p[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (c) channel " + std::to_string(k)));
+    if (dsarl)
+      qp->crowd_from_e.push_back(
+          make_multiplier(s_e[c] / 32768.0 * half / qp->crowd_scale[c], "crowd (d) channel " + std::to_string(k)));
   }
 
   q::ActionTable& t = p.actions;

@@ -7,7 +7,7 @@
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::codegen {
 
@@ -41,7 +41,8 @@ std::vector<RecordedScene> recorded_scenes(const std::string& weights, std::size
   return out;
 }
 
-std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case) {
+std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count,
+                                                  std::uint32_t first_case) {
   return recorded_observations(recorded_scenes(weights, count, first_case));
 }
 

@@ -3,8 +3,8 @@
 #include "dsarl/codegen/stack_bound.hpp"
 
 #include <algorithm>
-#include <cstdlib>
 #include <cctype>
+#include <cstdlib>
 #include <functional>
 #include <set>
 
@@ -72,7 +72,8 @@ std::int64_t last_immediate(const std::string& operands) {
 }
 
 std::string strip_width_suffix(std::string m) {
-  if (m.size() > 2 && (m.compare(m.size() - 2, 2, ".w") == 0 || m.compare(m.size() - 2, 2, ".n") == 0)) m.resize(m.size() - 2);
+  if (m.size() > 2 && (m.compare(m.size() - 2, 2, ".w") == 0 || m.compare(m.size() - 2, 2, ".n") == 0))
+    m.resize(m.size() - 2);
   return m;
 }
 
@@ -119,7 +120,8 @@ void read_instruction(StackFunction& f, const std::string& self, std::string mne
     f.unbounded = true;
     return;
   }
-  if (const std::size_t pre = operands.find("[sp, #-"); pre != std::string::npos && operands.find("]!", pre) != std::string::npos) {
+  if (const std::size_t pre = operands.find("[sp, #-");
+      pre != std::string::npos && operands.find("]!", pre) != std::string::npos) {
     f.frame_bytes += std::strtoll(operands.c_str() + pre + 7, nullptr, 0);
     return;
   }
@@ -157,7 +159,8 @@ bool quoted_after(const std::string& line, const std::string& key, bool at_start
 // "00018c4c <__aeabi_ldivmod>:" -> "__aeabi_ldivmod".
 bool function_header(const std::string& line, std::string& name) {
   const std::size_t lt = line.find(" <");
-  if (lt == std::string::npos || lt == 0 || line.size() < lt + 5 || line.compare(line.size() - 2, 2, ">:") != 0) return false;
+  if (lt == std::string::npos || lt == 0 || line.size() < lt + 5 || line.compare(line.size() - 2, 2, ">:") != 0)
+    return false;
   for (std::size_t i = 0; i < lt; ++i) {
     if (std::isxdigit(static_cast<unsigned char>(line[i])) == 0) return false;
   }
@@ -184,11 +187,13 @@ void add_gcc_callgraph(CallGraph& graph, std::string_view ci_text) {
       StackFunction& f = graph.functions[symbol_of_title(title)];
       f.frame_bytes = std::max<std::int64_t>(f.frame_bytes, std::stoll(line.substr(first_digit, bytes - first_digit)));
       const std::string qualifier = line.substr(bytes + 8, close - bytes - 8);
-      if (qualifier.find("dynamic") != std::string::npos && qualifier.find("bounded") == std::string::npos) f.unbounded = true;
+      if (qualifier.find("dynamic") != std::string::npos && qualifier.find("bounded") == std::string::npos)
+        f.unbounded = true;
       continue;
     }
     std::string source, target;
-    if (quoted_after(line, "edge: { sourcename: \"", true, source) && quoted_after(line, "targetname: \"", false, target)) {
+    if (quoted_after(line, "edge: { sourcename: \"", true, source) &&
+        quoted_after(line, "targetname: \"", false, target)) {
       edges.emplace_back(symbol_of_title(source), symbol_of_title(target));
     }
   }
@@ -232,7 +237,8 @@ void add_disassembly(CallGraph& graph, std::string_view objdump_text) {
       fields.push_back(line.substr(start, end - start));
       start = end + 1;
     }
-    if (fields.size() < 3 || fields[0].find(':') == std::string::npos || fields[2].empty() || fields[2][0] == '.') continue;
+    if (fields.size() < 3 || fields[0].find(':') == std::string::npos || fields[2].empty() || fields[2][0] == '.')
+      continue;
     read_instruction(reading, current, fields[2], fields.size() > 3 ? fields[3] : std::string{});
   }
   finish();
@@ -259,7 +265,8 @@ StackBound worst_case_stack(const CallGraph& graph, const std::string& root) {
                          " but is in no call-graph file and not in the disassembly");
     }
     const StackFunction& f = found->second;
-    if (f.indirect_call) throw CodegenError("stack bound: " + name + " calls through a function pointer; its callee is unknown");
+    if (f.indirect_call)
+      throw CodegenError("stack bound: " + name + " calls through a function pointer; its callee is unknown");
     if (f.unbounded) throw CodegenError("stack bound: " + name + " has a stack frame of unbounded size");
     active.push_back(name);
     Best best;

@@ -82,7 +82,8 @@ class ScratchDir {
  public:
   ScratchDir() {
     std::string pattern = (fs::temp_directory_path() / "dsarl-stack-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) throw CodegenError("stack bound: cannot create a directory in " + fs::temp_directory_path().string());
+    if (::mkdtemp(pattern.data()) == nullptr)
+      throw CodegenError("stack bound: cannot create a directory in " + fs::temp_directory_path().string());
     path_ = pattern;
   }
   ~ScratchDir() {
@@ -109,15 +110,19 @@ void run_or_throw(const std::vector<std::string>& argv, const fs::path& log, con
   std::error_code ec;
   std::string message = fs::exists(log, ec) ? read_file(log) : std::string{};  // none if the tool never started
   if (message.size() > 4000) message = message.substr(0, 4000) + "\n...";
-  throw CodegenError("stack bound: " + what + " failed (" + (status < 0 ? std::string("could not run") : "exit status " + std::to_string(status)) +
+  throw CodegenError("stack bound: " + what + " failed (" +
+                     (status < 0 ? std::string("could not run") : "exit status " + std::to_string(status)) +
                      "; `dsarl codegen --no-stack-bound` skips the bound, apt-get install gcc-arm-none-eabi "
-                     "libnewlib-arm-none-eabi provides what it needs): " + join(argv) + "\n" + message);
+                     "libnewlib-arm-none-eabi provides what it needs): " +
+                     join(argv) + "\n" + message);
 }
 
 // arm-none-eabi-g++ -> arm-none-eabi-objdump, in the same directory.
 std::string objdump_for(const std::string& cxx) {
   const std::size_t at = cxx.rfind("g++");
-  if (at == std::string::npos) throw CodegenError("stack bound: cannot tell the objdump of compiler '" + cxx + "' (expected a name ending in g++)");
+  if (at == std::string::npos)
+    throw CodegenError("stack bound: cannot tell the objdump of compiler '" + cxx +
+                       "' (expected a name ending in g++)");
   return cxx.substr(0, at) + "objdump" + cxx.substr(at + 3);
 }
 
@@ -137,7 +142,8 @@ TargetStack target_stack_bound(const std::string& name, const std::string& heade
   TargetStack result;
   const std::string cxx = find_program(toolchain.cxx);
   if (cxx.empty()) {
-    result.not_computed_why = toolchain.cxx + " not found on PATH (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)";
+    result.not_computed_why =
+        toolchain.cxx + " not found on PATH (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)";
     return result;
   }
   ScratchDir scratch;
@@ -145,11 +151,13 @@ TargetStack target_stack_bound(const std::string& name, const std::string& heade
   write_file(dir / (name + ".hpp"), header_text);
   write_file(dir / (name + ".cpp"), source_text);
   // The caller keeps decide() and all it reaches through --gc-sections.
-  write_file(dir / "stack_root.cpp", "#include \"" + name + ".hpp\"\n"
-                                     "extern \"C\" void dsarl_stack_root() {\n"
-                                     "  static dsarl::q::Observation observation;\n"
-                                     "  static dsarl::q::Decision decision;\n"
-                                     "  dsarl_generated::" + name + "::decide(observation, decision);\n}\n");
+  write_file(dir / "stack_root.cpp", "#include \"" + name +
+                                         ".hpp\"\n"
+                                         "extern \"C\" void dsarl_stack_root() {\n"
+                                         "  static dsarl::q::Observation observation;\n"
+                                         "  static dsarl::q::Decision decision;\n"
+                                         "  dsarl_generated::" +
+                                         name + "::decide(observation, decision);\n}\n");
   const fs::path log = dir / "tool.log";
   run_or_throw({cxx, "-dumpfullversion"}, log, "asking the compiler's version");
   std::string version = read_file(log);
@@ -175,7 +183,8 @@ TargetStack target_stack_bound(const std::string& name, const std::string& heade
   run_or_throw({objdump_for(cxx), "-d", (dir / "kernel.elf").string()}, disassembly, "disassembling the kernel");
 
   CallGraph graph;
-  for (const std::string& unit : {name, std::string("stack_root")}) add_gcc_callgraph(graph, read_file(dir / (unit + ".ci")));
+  for (const std::string& unit : {name, std::string("stack_root")})
+    add_gcc_callgraph(graph, read_file(dir / (unit + ".ci")));
   add_disassembly(graph, read_file(disassembly));
   // _ZN15dsarl_generated<length><name>6decideE...: the generated decide().
   const std::string prefix = "_ZN15dsarl_generated" + std::to_string(name.size()) + name + "6decideE";

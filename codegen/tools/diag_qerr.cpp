@@ -16,8 +16,8 @@
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/runtime/fixed_lookahead.hpp"
-#include "dsarl/runtime/qnet_reference.hpp"
+#include "dsarl/runtime/lookahead/fixed_lookahead.hpp"
+#include "dsarl/runtime/nn/qnet_reference.hpp"
 
 using namespace dsarl;
 
@@ -41,7 +41,7 @@ struct Stat {
   double max_err = 0;      // max |deq(fixed) - float|
   double max_err_rel = 0;  // in units of the channel's scale (LSBs)
   double max_float = 0;
-  double max_ratio = 0;    // max |float| / (32767 * scale)
+  double max_ratio = 0;  // max |float| / (32767 * scale)
 };
 std::map<std::string, Stat> g_stats;
 
@@ -91,7 +91,8 @@ void note(const std::string& name, const std::vector<double>& f, const std::int1
       for (double x : cm) tm = std::max(tm, x);
       static std::map<std::string, int> printed;
       if (printed[name + std::to_string(k)]++ == 0)
-        std::printf("SAT %s ch %zu float %.4f range %.4f calmax %.4f tensormax %.4f\n", name.c_str(), k, f[k], 32767.0 * s[k], cm[k], tm);
+        std::printf("SAT %s ch %zu float %.4f range %.4f calmax %.4f tensormax %.4f\n", name.c_str(), k, f[k],
+                    32767.0 * s[k], cm[k], tm);
     }
   }
   if (trace) trace->push_back({name, worst});
@@ -105,18 +106,21 @@ std::vector<double> dense(const std::string& name, const std::vector<double>& x,
   std::vector<double> y(static_cast<std::size_t>(out));
   for (int o = 0; o < out; ++o) {
     double a = b.data[static_cast<std::size_t>(o)];
-    for (int k = 0; k < in; ++k) a += static_cast<double>(w.data[static_cast<std::size_t>(o) * in + k]) * x[static_cast<std::size_t>(k)];
+    for (int k = 0; k < in; ++k)
+      a += static_cast<double>(w.data[static_cast<std::size_t>(o) * in + k]) * x[static_cast<std::size_t>(k)];
     y[static_cast<std::size_t>(o)] = relu ? std::max(a, 0.0) : a;
   }
   return y;
 }
 
 // Fixed layer with saturation flags.
-void layer_fixed(const q::DenseLayer& L, const std::int16_t* x, std::int16_t* y, std::vector<int>& sat, std::int32_t* v) {
+void layer_fixed(const q::DenseLayer& L, const std::int16_t* x, std::int16_t* y, std::vector<int>& sat,
+                 std::int32_t* v) {
   sat.assign(static_cast<std::size_t>(L.out), 0);
   for (int o = 0; o < L.out; ++o) {
     std::int64_t acc = L.bias[o];
-    for (int k = 0; k < L.in; ++k) acc += static_cast<std::int64_t>(L.w16 ? L.w16[o * L.in + k] : L.w8[o * L.in + k]) * x[k];
+    for (int k = 0; k < L.in; ++k)
+      acc += static_cast<std::int64_t>(L.w16 ? L.w16[o * L.in + k] : L.w8[o * L.in + k]) * x[k];
     const std::int64_t r = q::apply_multiplier(acc, L.requant[o]);
     if (L.output_value) {
       v[o] = q::saturate32(r);
@@ -140,7 +144,8 @@ std::vector<double> mlp_both(const std::string& name, const q::Mlp& M, std::vect
     xf = dense(name + "." + std::to_string(2 * l), xf, relu);
     std::int16_t* o = (l % 2 == 0) ? a : b;
     layer_fixed(M.layers[l], in, o, sat, value);
-    if (!M.layers[l].output_value) note(name + "." + std::to_string(l), xf, o, scale(name + "." + std::to_string(l)), &sat, trace);
+    if (!M.layers[l].output_value)
+      note(name + "." + std::to_string(l), xf, o, scale(name + "." + std::to_string(l)), &sat, trace);
     in = o;
   }
   if (out_q && !M.layers[M.count - 1].output_value) std::copy(in, in + M.layers[M.count - 1].out, out_q);
@@ -165,7 +170,8 @@ double number_arg(int argc, char** argv, int i, double fallback, double lo, doub
   char* end = nullptr;
   const double v = std::strtod(argv[i], &end);
   if (end == argv[i] || *end != '\0' || !(v >= lo && v <= hi)) {
-    std::fprintf(stderr, "dsarl_diag_qerr: argument %d ('%s') must be a number in [%g, %g]\n%s", i, argv[i], lo, hi, kUsage);
+    std::fprintf(stderr, "dsarl_diag_qerr: argument %d ('%s') must be a number in [%g, %g]\n%s", i, argv[i], lo, hi,
+                 kUsage);
     std::exit(2);
   }
   return v;
@@ -214,14 +220,23 @@ int run(int argc, char** argv) {
   for (const auto& t : qp->mlps) {
     for (const auto& L : t.layers) {
       int lo = 99, hi = 0;
-      for (const auto& r : L.requant) { lo = std::min(lo, static_cast<int>(r.shift)); hi = std::max(hi, static_cast<int>(r.shift)); }
+      for (const auto& r : L.requant) {
+        lo = std::min(lo, static_cast<int>(r.shift));
+        hi = std::max(hi, static_cast<int>(r.shift));
+      }
       std::printf("shift %s %d..%d\n", L.name.c_str(), lo, hi);
     }
   }
   {
     int lo = 99, hi = 0;
-    for (const auto& r : qp->crowd_from_p) { lo = std::min(lo, static_cast<int>(r.shift)); hi = std::max(hi, static_cast<int>(r.shift)); }
-    for (const auto& r : qp->crowd_from_e) { lo = std::min(lo, static_cast<int>(r.shift)); hi = std::max(hi, static_cast<int>(r.shift)); }
+    for (const auto& r : qp->crowd_from_p) {
+      lo = std::min(lo, static_cast<int>(r.shift));
+      hi = std::max(hi, static_cast<int>(r.shift));
+    }
+    for (const auto& r : qp->crowd_from_e) {
+      lo = std::min(lo, static_cast<int>(r.shift));
+      hi = std::max(hi, static_cast<int>(r.shift));
+    }
     std::printf("shift crowd %d..%d\n", lo, hi);
   }
   if (cases == 0) return 0;
@@ -231,7 +246,8 @@ int run(int argc, char** argv) {
     for (double x : v) tm = std::max(tm, x);
     int floored = 0;
     for (double x : v) floored += x < tm * co.channel_floor;
-    std::printf("cal %s tensormax %.4f channels below the floor (%.3f): %d of %zu\n", t, tm, co.channel_floor, floored, v.size());
+    std::printf("cal %s tensormax %.4f channels below the floor (%.3f): %d of %zu\n", t, tm, co.channel_floor, floored,
+                v.size());
   }
   const q::Policy& P = qp->policy;
   const q::Network& net = P.net;
@@ -280,13 +296,15 @@ int run(int argc, char** argv) {
       for (int i = 0; i < n; ++i) {
         std::vector<double> xf(rows + i * dim, rows + (i + 1) * dim);
         note("input", xf, x[i], qp->input_scale, nullptr, &trace);
-        for (int k = 0; k < dim; ++k) max_input_err = std::max(max_input_err, std::fabs(x[i][k] * qp->input_scale[k] - xf[k]));
+        for (int k = 0; k < dim; ++k)
+          max_input_err = std::max(max_input_err, std::fabs(x[i][k] * qp->input_scale[k] - xf[k]));
         e_f[i] = mlp_both("mlp1", net.mlp1, xf, x[i], e_q[i], true, nullptr, &trace);
         p_f[i] = mlp_both("mlp2", net.mlp2, e_f[i], e_q[i], p_q[i], false, nullptr, &trace);
       }
       // attention
-      auto scores = [&](const std::string& name, const q::Mlp& M, std::int16_t (*xq)[256], std::vector<std::vector<double>>& xf,
-                        int width, std::vector<double>& lf, std::vector<std::int16_t>& lq) {
+      auto scores = [&](const std::string& name, const q::Mlp& M, std::int16_t(*xq)[256],
+                        std::vector<std::vector<double>>& xf, int width, std::vector<double>& lf,
+                        std::vector<std::int16_t>& lq) {
         std::vector<double> meanf(width, 0.0);
         for (int i = 0; i < n; ++i)
           for (int k = 0; k < width; ++k) meanf[k] += xf[i][k] / n;
@@ -352,7 +370,8 @@ int run(int argc, char** argv) {
           d += wbf[i] * e_f[i][k];
         }
         crowdf[k] = (c + d) / 2;
-        std::int64_t cr = q::apply_multiplier(c1[k], net.crowd_from_p[k]) + q::apply_multiplier(c2[k], net.crowd_from_e[k]);
+        std::int64_t cr =
+            q::apply_multiplier(c1[k], net.crowd_from_p[k]) + q::apply_multiplier(c2[k], net.crowd_from_e[k]);
         if (cr > q::kActMax || cr < q::kActMin) csat[k] = 1;
         hq[kSelfDim + k] = q::saturate16(cr);
       }
@@ -382,13 +401,15 @@ int run(int argc, char** argv) {
     }
     return v;
   };
-  codegen::run_model_cases(m, pol, sim::Phase::kTest, static_cast<std::uint32_t>(first), static_cast<std::uint32_t>(cases), {});
+  codegen::run_model_cases(m, pol, sim::Phase::kTest, static_cast<std::uint32_t>(first),
+                           static_cast<std::uint32_t>(cases), {});
   std::printf("decisions %lld, mirror!=reference %lld, max |disc*(Vq - Vf)| %.5f, max input err %.6f\n", decisions,
               mismatched_ref, max_net_err, max_input_err);
-  std::printf("%-22s %10s %8s %12s %12s %10s %10s\n", "tensor", "n", "sat", "max_err", "max_errLSB", "max|f|", "max f/range");
+  std::printf("%-22s %10s %8s %12s %12s %10s %10s\n", "tensor", "n", "sat", "max_err", "max_errLSB", "max|f|",
+              "max f/range");
   for (const auto& [k, s] : g_stats) {
-    std::printf("%-22s %10lld %8lld %12.6f %12.1f %10.4f %10.3f\n", k.c_str(), s.n, s.sat, s.max_err, s.max_err_rel, s.max_float,
-                s.max_ratio);
+    std::printf("%-22s %10lld %8lld %12.6f %12.1f %10.4f %10.3f\n", k.c_str(), s.n, s.sat, s.max_err, s.max_err_rel,
+                s.max_float, s.max_ratio);
   }
   for (const Worst& w : worst) {
     std::printf("\nworst: err %.5f decision %d action %d Vf %.5f Vq %.5f\n  ", w.err, w.dec, w.action, w.vf, w.vq);

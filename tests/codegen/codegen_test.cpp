@@ -9,21 +9,22 @@
 #include <random>
 
 #include "dsarl/codegen/compare.hpp"
-#include "dsarl/codegen/int16_choice.hpp"
+#include "dsarl/codegen/emit.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/codegen/float_graph.hpp"
+#include "dsarl/codegen/int16_choice.hpp"
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/codegen/recorded_observations.hpp"
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/runtime/qnet_hoisted.hpp"
-#include "dsarl/runtime/qnet_reference.hpp"
-#include "dsarl/sim/episode.hpp"
-#include "scene.hpp"
+#include "dsarl/runtime/nn/qnet_hoisted.hpp"
+#include "dsarl/runtime/nn/qnet_reference.hpp"
+#include "dsarl/world/episode.hpp"
 #include "dsarl_invisible_q16.hpp"
 #include "dsarl_invisible_q8w16.hpp"
 #include "sarl_invisible_q16.hpp"
+#include "scene.hpp"
 
 namespace {
 
@@ -41,7 +42,8 @@ bool same_decision(const q::Decision& a, const q::Decision& b, std::string& why)
   }
   for (int k = 0; k < a.value_count; ++k) {
     if (a.values[k] != b.values[k]) {
-      why = "value of action " + std::to_string(k) + ": " + std::to_string(a.values[k]) + " vs " + std::to_string(b.values[k]);
+      why = "value of action " + std::to_string(k) + ": " + std::to_string(a.values[k]) + " vs " +
+            std::to_string(b.values[k]);
       return false;
     }
   }
@@ -85,7 +87,8 @@ INSTANTIATE_TEST_SUITE_P(Shards, GeneratedDsarlQ16, ::testing::Values(0, 1, 2, 3
 
 TEST(GeneratedDsarlQ8w16, BitExactWithTheReferenceEngine) {
   const auto obs = recorded_observations(DSARL_WEIGHTS_DIR "/dsarl_invisible.json", kSmallSet, 300);
-  expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl8::decide(o, d); }, gen_dsarl8::policy(), obs);
+  expect_bit_exact([](const q::Observation& o, q::Decision& d) { gen_dsarl8::decide(o, d); }, gen_dsarl8::policy(),
+                   obs);
 }
 
 TEST(GeneratedSarlQ16, BitExactWithTheReferenceEngine) {
@@ -121,7 +124,8 @@ TEST(InMemoryEngine, Q8w16KeepsTheNamedLayersInInt16) {
   co.episodes = 1;
   co.int16_layers = {"mlp2", "mlp3.0"};
   co.choose_int16_layers = false;
-  std::shared_ptr<const codegen::QuantizedPolicy> tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
+  std::shared_ptr<const codegen::QuantizedPolicy> tables =
+      codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10);
   int wide = 0, narrow = 0;
   for (const codegen::LayerReport& r : tables->report) {
     const bool keep = r.name == "mlp2.0" || r.name == "mlp2.2" || r.name == "mlp3.0";
@@ -155,8 +159,9 @@ TEST(InMemoryEngine, Q8w16ChoosesItsInt16LayersOnTheCalibrationDecisions) {
   co.episodes = 2;
   co.int16_target = 0.97;
   std::vector<std::string> progress;
-  auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ8W16, co, 10, {},
-                                            [&](const codegen::Int16Trial& t) { progress.push_back(std::to_string(t.int16_layers.size())); });
+  auto tables = codegen::quantize_in_memory(
+      m, codegen::Precision::kQ8W16, co, 10, {},
+      [&](const codegen::Int16Trial& t) { progress.push_back(std::to_string(t.int16_layers.size())); });
   const codegen::Calibration& c = tables->calibration;
   ASSERT_FALSE(c.int16_trials.empty());
   EXPECT_EQ(progress.size(), c.int16_trials.size());
@@ -204,7 +209,8 @@ TEST(InMemoryEngine, FollowsTheFloatPolicy) {
   codegen::CalibrationOptions co;
   co.episodes = 5;
   std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
-      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10),
+                                   codegen::EngineKind::kHoisted)}};
   codegen::CompareOptions opt;
   opt.count = 4;
   const auto r = codegen::compare_engines(m, engines, opt);
@@ -227,7 +233,8 @@ TEST(InMemoryEngine, TheTestSetsWorstStateStaysWithinTheTarget) {
   const model::Model m = model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json");
   const codegen::CalibrationOptions co;  // what `dsarl codegen` and `dsarl compare` use
   std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
-      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10),
+                                   codegen::EngineKind::kHoisted)}};
   codegen::CompareOptions opt;
   opt.first = 48;
   opt.count = 1;
@@ -253,7 +260,8 @@ TEST(InMemoryEngine, CompareLocatesTheTestSetsRewardThresholdPair) {
   codegen::CalibrationOptions co;
   co.episodes = 1;
   std::vector<std::pair<std::string, std::shared_ptr<codegen::DecisionEngine>>> engines = {
-      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10), codegen::EngineKind::kHoisted)}};
+      {"q16", codegen::make_engine(codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10),
+                                   codegen::EngineKind::kHoisted)}};
   codegen::CompareOptions opt;
   opt.first = 105;
   opt.count = 1;
@@ -317,7 +325,12 @@ TEST(FixedDecision, OutOfRangeFieldsAndCountsAreRefusedWithoutMotion) {
 
 TEST(FixedDecision, HostConversionRejectsNaNAndInfinity) {
   sim::FullState r;
-  r.px = 0; r.py = -4; r.gx = 0; r.gy = 4; r.radius = 0.3; r.v_pref = 1;
+  r.px = 0;
+  r.py = -4;
+  r.gx = 0;
+  r.gy = 4;
+  r.radius = 0.3;
+  r.v_pref = 1;
   std::vector<sim::ObservableState> humans(2);
   humans[1].px = std::numeric_limits<double>::quiet_NaN();
   q::Observation o{};
@@ -356,11 +369,48 @@ TEST(FixedDecision, MoreHumansThanTheKernelHoldsUsesTheNearest) {
   EXPECT_TRUE(same_decision(d_many, d_nearest, why)) << why;
 }
 
+// ---------------------------------------------------------------- footprint
+
+// The report's RAM figures come from hoisted_workspace_bytes(), HoistedWorkspace's
+// layout member by member; every generated source static_asserts them on
+// 32-bit builds. The same computation with the host's pointers, against
+// sizeof: the generated kernels' workspaces (their shapes from the in-memory
+// tables) and shapes whose members need padding (odd map sizes and widths).
+TEST(Footprint, HostFigureIsSizeofTheWorkspace) {
+  constexpr int kPointer = sizeof(void*);
+  codegen::CalibrationOptions co;
+  co.episodes = 1;  // the shapes do not depend on calibration
+  const auto dsarl_tables = codegen::quantize_in_memory(model::load_model(DSARL_WEIGHTS_DIR "/dsarl_invisible.json"),
+                                                        codegen::Precision::kQ16, co, gen_dsarl::kMaxHumans);
+  const codegen::Footprint fd = codegen::footprint(*dsarl_tables);
+  EXPECT_EQ(static_cast<std::int64_t>(gen_dsarl::workspace_bytes()),
+            codegen::hoisted_workspace_bytes(fd, 4, true, kPointer));
+  EXPECT_EQ(static_cast<std::int64_t>(gen_dsarl8::workspace_bytes()),
+            codegen::hoisted_workspace_bytes(fd, 4, true, kPointer));
+  const auto sarl_tables = codegen::quantize_in_memory(model::load_model(DSARL_WEIGHTS_DIR "/sarl_invisible.json"),
+                                                       codegen::Precision::kQ16, co, gen_sarl::kMaxHumans);
+  EXPECT_EQ(static_cast<std::int64_t>(gen_sarl::workspace_bytes()),
+            codegen::hoisted_workspace_bytes(codegen::footprint(*sarl_tables), 4, true, kPointer));
+
+  codegen::Footprint f;
+  f.max_humans = 5, f.width = 7, f.map_size = 3, f.embed_width = 5;
+  EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<5, 7, 3, 4, true, 5>)),
+            codegen::hoisted_workspace_bytes(f, 4, true, kPointer));
+  EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<5, 7, 3, 1, false, 5>)),
+            codegen::hoisted_workspace_bytes(f, 1, false, kPointer));
+  f.max_humans = 3, f.width = 150, f.map_size = 1, f.embed_width = 100;
+  EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<3, 150, 1, 3, true, 100>)),
+            codegen::hoisted_workspace_bytes(f, 3, true, kPointer));
+  EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<3, 150, 1, 1, false, 100>)),
+            codegen::hoisted_workspace_bytes(f, 1, false, kPointer));
+}
+
 // ---------------------------------------------------------------- codegen errors
 
 TEST(Codegen, UnsupportedArchitecturesAreNamed) {
-  const model::Model cadrl = model::random_model(model::default_architecture(model::PolicyKind::kCadrl), ActionSpaceSpec{},
-                                                 sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 1);
+  const model::Model cadrl =
+      model::random_model(model::default_architecture(model::PolicyKind::kCadrl), ActionSpaceSpec{}, sim::WorldConfig{},
+                          model::LookaheadMode::kConstantVelocity, 1);
   try {
     codegen::FloatGraph g(cadrl);
     FAIL() << "expected a CodegenError";
@@ -397,7 +447,8 @@ TEST(FloatGraph, EqualsTheFloatReferenceNetwork) {
       for (float& v : rows) v = u(rng);
       float v_net = 0.0f;
       net.values(rows.data(), 1, n, &v_net);
-      EXPECT_NEAR(g.value(rows.data(), n, nullptr), v_net, 1e-5) << model::to_string(kind) << " with " << n << " humans";
+      EXPECT_NEAR(g.value(rows.data(), n, nullptr), v_net, 1e-5)
+          << model::to_string(kind) << " with " << n << " humans";
     }
   }
 }
@@ -439,14 +490,38 @@ void expect_engines_agree(const model::Model& m, int observations) {
 // as `dsarl import-crowdnav --policy sarl` produces, and SARL without the
 // global state in the attention input.
 TEST(InMemoryEngine, PlainSarlWithStopActionIsBitExactAcrossEngines) {
-  model::Model m = model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
-                                       sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
+  model::Model m =
+      model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
+                          sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
   ASSERT_EQ(m.arch.input_dim(), 13);
   expect_engines_agree(m, 40);
   model::Architecture no_global = model::default_architecture(model::PolicyKind::kSarl, true);
   no_global.with_global_state = false;
-  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 12);
+  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity,
+                          12);
   expect_engines_agree(m, 40);
+}
+
+// A model of other widths than the shipped one (the small DSARL of issue 26:
+// mlp1 61-48-32, attention 64-32-32-1, value head 38-48-48-48-1) through the
+// hoisted engine, whose fast paths are chosen by properties of the layers, not
+// by this model's widths: bit-exact with the reference engine.
+TEST(InMemoryEngine, OtherWidthsThroughTheFastPathsAreBitExact) {
+  model::Architecture a = model::default_architecture(model::PolicyKind::kDsarl);
+  a.mlp1 = {48, 32};
+  a.mlp2 = {32, 32};
+  a.attention = {32, 32, 1};
+  a.attention2 = {32, 32, 1};
+  a.mlp3 = {48, 48, 48, 1};
+  expect_engines_agree(
+      model::random_model(a, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 31), 60);
+  a.mlp1 = {37, 13};  // odd widths and strides
+  a.mlp2 = {17, 13};
+  a.attention = {7, 1};
+  a.attention2 = {7, 1};
+  a.mlp3 = {37, 1};
+  expect_engines_agree(
+      model::random_model(a, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 32), 60);
 }
 
 // The generated kernels size the e and p rows to mlp1's and mlp2's outputs
@@ -456,7 +531,8 @@ TEST(InMemoryEngine, PlainSarlWithStopActionIsBitExactAcrossEngines) {
 TEST(HoistedKernel, NarrowEmbedRowsWithAOneLayerMlp1EqualTheReference) {
   model::Architecture a = model::default_architecture(model::PolicyKind::kDsarl);
   a.mlp1 = {100};
-  const model::Model m = model::random_model(a, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 21);
+  const model::Model m =
+      model::random_model(a, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 21);
   codegen::CalibrationOptions co;
   co.episodes = 2;
   auto tables = codegen::quantize_in_memory(m, codegen::Precision::kQ16, co, 10);

@@ -4,9 +4,9 @@
 // when the plant injects each fault.
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/plant.hpp"
-#include "dsarl/sim/realtime_loop.hpp"
-#include "dsarl/tools/fil.hpp"
+#include "dsarl/evaluation/fil.hpp"
+#include "dsarl/plant/plant.hpp"
+#include "dsarl/plant/realtime_loop.hpp"
 #include "dsarl_invisible_q16.hpp"
 
 namespace {
@@ -60,7 +60,8 @@ TEST(FirmwareInTheLoop, CanFdFramingGivesTheSameEpisodes) {
   o.compare = false;
   const tools::FilReport fd = tools::run_fil(world(), o, kKernel);
   ASSERT_EQ(fd.fil.records.size(), classic.fil.records.size());
-  for (std::size_t i = 0; i < fd.fil.records.size(); ++i) EXPECT_TRUE(tools::same_episode(fd.fil.records[i], classic.fil.records[i])) << i;
+  for (std::size_t i = 0; i < fd.fil.records.size(); ++i)
+    EXPECT_TRUE(tools::same_episode(fd.fil.records[i], classic.fil.records[i])) << i;
   EXPECT_LT(fd.stats.frames_on_bus, classic.stats.frames_on_bus);
 }
 
@@ -103,7 +104,9 @@ TEST(FirmwareInTheLoop, DroppedSnapshotsSafeStopWithinTwoPeriodsThenResume) {
   bool saw_safe_stop = false;
   for (const auto& s : r.statuses) saw_safe_stop |= s.state == can::FirmwareState::kSafeStop;
   EXPECT_TRUE(saw_safe_stop);
-  EXPECT_EQ(r.statuses.back().state == can::FirmwareState::kRun || r.statuses.back().state == can::FirmwareState::kWaitForGoal, true);
+  EXPECT_EQ(r.statuses.back().state == can::FirmwareState::kRun ||
+                r.statuses.back().state == can::FirmwareState::kWaitForGoal,
+            true);
 }
 
 // Each refused snapshot: counted, nothing commanded from it, none lost silently.
@@ -114,7 +117,8 @@ void expect_refused_and_counted(sim::FaultKind kind, std::uint8_t can::RejectCou
   // No policy command echoes a refused snapshot (sequences 6, 7, 8).
   for (const auto& c : r.commands) {
     if (c.mode == can::CommandMode::kPolicy) {
-      EXPECT_TRUE(c.sequence_echo < 6 || c.sequence_echo > 8) << sim::to_string(kind) << " echo " << int(c.sequence_echo);
+      EXPECT_TRUE(c.sequence_echo < 6 || c.sequence_echo > 8)
+          << sim::to_string(kind) << " echo " << int(c.sequence_echo);
     }
   }
   std::uint16_t reported = 0;
@@ -122,11 +126,21 @@ void expect_refused_and_counted(sim::FaultKind kind, std::uint8_t can::RejectCou
   EXPECT_EQ(reported, 3) << sim::to_string(kind);
 }
 
-TEST(FirmwareInTheLoop, CorruptedSnapshotsAreRefusedByCrc) { expect_refused_and_counted(sim::FaultKind::kCorrupt, &can::RejectCounters::crc); }
-TEST(FirmwareInTheLoop, ReorderedTracksAreRefusedByCrc) { expect_refused_and_counted(sim::FaultKind::kReorder, &can::RejectCounters::crc); }
-TEST(FirmwareInTheLoop, DuplicatedFramesAreRefused) { expect_refused_and_counted(sim::FaultKind::kDuplicate, &can::RejectCounters::incomplete); }
-TEST(FirmwareInTheLoop, MissingTrackFramesAreRefused) { expect_refused_and_counted(sim::FaultKind::kDropFrame, &can::RejectCounters::incomplete); }
-TEST(FirmwareInTheLoop, StaleDataIsRefused) { expect_refused_and_counted(sim::FaultKind::kStale, &can::RejectCounters::stale); }
+TEST(FirmwareInTheLoop, CorruptedSnapshotsAreRefusedByCrc) {
+  expect_refused_and_counted(sim::FaultKind::kCorrupt, &can::RejectCounters::crc);
+}
+TEST(FirmwareInTheLoop, ReorderedTracksAreRefusedByCrc) {
+  expect_refused_and_counted(sim::FaultKind::kReorder, &can::RejectCounters::crc);
+}
+TEST(FirmwareInTheLoop, DuplicatedFramesAreRefused) {
+  expect_refused_and_counted(sim::FaultKind::kDuplicate, &can::RejectCounters::incomplete);
+}
+TEST(FirmwareInTheLoop, MissingTrackFramesAreRefused) {
+  expect_refused_and_counted(sim::FaultKind::kDropFrame, &can::RejectCounters::incomplete);
+}
+TEST(FirmwareInTheLoop, StaleDataIsRefused) {
+  expect_refused_and_counted(sim::FaultKind::kStale, &can::RejectCounters::stale);
+}
 
 TEST(FirmwareInTheLoop, StaleOrDelayedDataNeverGetsANonZeroCommand) {
   for (sim::FaultKind k : {sim::FaultKind::kStale, sim::FaultKind::kDelay}) {
@@ -160,7 +174,8 @@ TEST(FirmwareInTheLoop, BusOffLatchesAFaultUntilReset) {
   EXPECT_TRUE(policy_after_reset);
   EXPECT_EQ(r.counters.resets, 1u);
   bool saw_fault = false;
-  for (const auto& s : r.statuses) saw_fault |= (s.state == can::FirmwareState::kFault && (s.faults & can::kFaultBusOff));
+  for (const auto& s : r.statuses)
+    saw_fault |= (s.state == can::FirmwareState::kFault && (s.faults & can::kFaultBusOff));
   EXPECT_TRUE(saw_fault);
 }
 

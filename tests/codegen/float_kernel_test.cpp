@@ -15,9 +15,9 @@
 #include "dsarl/codegen/recorded_observations.hpp"
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/sim/world.hpp"
-#include "scene.hpp"
+#include "dsarl/world/world.hpp"
 #include "dsarl_invisible_float.hpp"
+#include "scene.hpp"
 
 namespace dsarl {
 namespace {
@@ -160,8 +160,9 @@ TEST(FloatKernel, MoreHumansThanTheKernelHoldsUsesTheNearest) {
 }
 
 TEST(FloatKernel, UnsupportedArchitecturesAndNonFiniteWeightsAreNamed) {
-  const model::Model cadrl = model::random_model(model::default_architecture(model::PolicyKind::kCadrl), ActionSpaceSpec{},
-                                                 sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 1);
+  const model::Model cadrl =
+      model::random_model(model::default_architecture(model::PolicyKind::kCadrl), ActionSpaceSpec{}, sim::WorldConfig{},
+                          model::LookaheadMode::kConstantVelocity, 1);
   try {
     codegen::float_tables(cadrl, 5);
     FAIL() << "expected a CodegenError";
@@ -220,13 +221,15 @@ void expect_follows_float_policy(const model::Model& m, int observations) {
 // as `dsarl import-crowdnav --policy sarl` produces, and SARL without the
 // global state in the attention input.
 TEST(FloatKernel, PlainSarlWithStopActionAndNoGlobalStateFollowTheFloatPolicy) {
-  model::Model m = model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
-                                       sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
+  model::Model m =
+      model::random_model(model::default_architecture(model::PolicyKind::kSarl, false), ActionSpaceSpec{5, 16, true},
+                          sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 11);
   ASSERT_EQ(m.arch.input_dim(), 13);
   expect_follows_float_policy(m, 30);
   model::Architecture no_global = model::default_architecture(model::PolicyKind::kSarl, true);
   no_global.with_global_state = false;
-  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity, 12);
+  m = model::random_model(no_global, ActionSpaceSpec{}, sim::WorldConfig{}, model::LookaheadMode::kConstantVelocity,
+                          12);
   expect_follows_float_policy(m, 30);
 }
 

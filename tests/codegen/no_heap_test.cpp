@@ -7,7 +7,7 @@
 
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/model.hpp"
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 #include "dsarl_invisible_float.hpp"
 #include "dsarl_invisible_q16.hpp"
 

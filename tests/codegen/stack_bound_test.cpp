@@ -66,17 +66,17 @@ TEST(StackBound, ReadsEveryWayThumbCodeLowersTheStack) {
   CallGraph g;
   add_disassembly(g,
                   "00018c4c <__aeabi_ldivmod>:\n"
-                  "   18c6e:\tf1ad 0c08 \tsub.w\tip, sp, #8\n"           // not sp itself
-                  "   18c72:\te96d ce04 \tstrd\tip, lr, [sp, #-16]!\n"   // 16
+                  "   18c6e:\tf1ad 0c08 \tsub.w\tip, sp, #8\n"          // not sp itself
+                  "   18c72:\te96d ce04 \tstrd\tip, lr, [sp, #-16]!\n"  // 16
                   "   18c7e:\tf000 f835 \tbl\t18cec <__udivmoddi4>\n"
                   "   18c8a:\tb004      \tadd\tsp, #16\n"
                   "   18c8c:\t4770      \tbx\tlr\n"
                   "\n"
                   "00018cec <__udivmoddi4>:\n"
                   "   18cec:\te92d 4ff0 \tstmdb\tsp!, {r4, r5, r6, r7, r8, r9, sl, fp, lr}\n"  // 36
-                  "   18cf0:\ted2d 8b10 \tvpush\t{d8-d15}\n"                                  // 64
-                  "   18cf4:\tf5ad 6d80 \tsub.w\tsp, sp, #1024\t@ 0x400\n"                   // 1024
-                  "   18cf8:\tf000 b956 \tb.w\t18fa8 <__aeabi_idiv0>\n"                       // tail call
+                  "   18cf0:\ted2d 8b10 \tvpush\t{d8-d15}\n"                                   // 64
+                  "   18cf4:\tf5ad 6d80 \tsub.w\tsp, sp, #1024\t@ 0x400\n"                     // 1024
+                  "   18cf8:\tf000 b956 \tb.w\t18fa8 <__aeabi_idiv0>\n"                        // tail call
                   "\n"
                   "00018fa8 <__aeabi_idiv0>:\n"
                   "   18fa8:\t4770      \tbx\tlr\n"

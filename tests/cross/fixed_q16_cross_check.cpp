@@ -7,9 +7,9 @@
 //     -Iruntime/include -c tests/cross/fixed_q16_cross_check.cpp -o /tmp/q16.o
 //   arm-none-eabi-nm -u /tmp/q16.o            # undefined: integer helpers only
 //   arm-none-eabi-objdump -d /tmp/q16.o | grep -E '\sv[a-z]+(\.[a-z0-9]+)*\s'  # no VFP: empty
-#include "dsarl/runtime/features.hpp"
-#include "dsarl/runtime/fixed_q16.hpp"
-#include "dsarl/runtime/step_rules.hpp"
+#include "dsarl/runtime/lookahead/features.hpp"
+#include "dsarl/runtime/lookahead/step_rules.hpp"
+#include "dsarl/runtime/numeric/fixed_q16.hpp"
 
 namespace dsarl {
 
@@ -18,9 +18,7 @@ constexpr RewardConstants<Q16> kReward = reward_constants<Q16>(RewardParams{});
 constexpr LocalMapGrid<Q16> kGrid = local_map_grid<Q16>(LocalMapSpec{});
 constexpr Q16 kLnGamma = Q16(-0.105360515657826);  // ln 0.9
 
-void q16_rotate(const RobotFeatureState<Q16>& r, const HumanFeatureState<Q16>& h, Q16* out13) {
-  rotate(r, h, out13);
-}
+void q16_rotate(const RobotFeatureState<Q16>& r, const HumanFeatureState<Q16>& h, Q16* out13) { rotate(r, h, out13); }
 
 void q16_rotate_parts(const RobotFeatureState<Q16>& r, const HumanFeatureState<Q16>& h, Q16* self6, Q16* human7) {
   const RobotFrame<Q16> f = robot_frame(r);

@@ -1,7 +1,7 @@
 #include "firmware_frames_fuzz.hpp"
 
-#include "dsarl/runtime/can_protocol.hpp"
-#include "dsarl/runtime/firmware_core.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
+#include "dsarl/runtime/firmware/firmware_core.hpp"
 
 namespace dsarl::fuzz {
 
@@ -36,8 +36,8 @@ std::uint64_t zero_clock(void*) { return 0; }
 
 can::Snapshot snapshot_from(Reader& r, std::uint16_t sequence, std::uint16_t timestamp_ms) {
   can::Snapshot s{};
-  s.motion = {static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16()),
-              static_cast<std::int16_t>(r.u16())};
+  s.motion = {static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16()),
+              static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16())};
   s.goal = {static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16()), static_cast<std::int16_t>(r.u16())};
   s.params = {r.u16(), r.u16()};
   s.human_count = r.u8() % 12;
@@ -88,13 +88,15 @@ bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const ch
         if (can::decode_command(f, c) != can::DecodeError::kOk) return fail("the firmware sent an undecodable command");
         const bool motion = c.vx != 0 || c.vy != 0 || c.mode == can::CommandMode::kPolicy;
         if (motion && !accepted) return fail("motion commanded without an accepted snapshot");
-        if (motion && c.sequence_echo != static_cast<std::uint8_t>(echo_of & 0xFFU)) return fail("motion answering another sequence");
+        if (motion && c.sequence_echo != static_cast<std::uint8_t>(echo_of & 0xFFU))
+          return fail("motion answering another sequence");
       } else if (type == can::MessageType::kFirmwareStatus) {
         can::FirmwareStatus s{};
         if (can::decode_status(f, s) != can::DecodeError::kOk) return fail("the firmware sent a bad status");
       } else if (type == can::MessageType::kRejectCounters) {
         can::RejectCounters rc{};
-        if (can::decode_reject_counters(f, rc) != can::DecodeError::kOk) return fail("the firmware sent bad reject counters");
+        if (can::decode_reject_counters(f, rc) != can::DecodeError::kOk)
+          return fail("the firmware sent bad reject counters");
       } else {
         return fail("the firmware sent a frame of an unexpected type");
       }
@@ -117,7 +119,8 @@ bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const ch
     fw::Outbox out;
     core.on_frame(f, now_us, out);
     const bool decided = probe.calls != calls_before;
-    const bool accepted = core.counters().snapshots_accepted != accepted_before || core.counters().deadline_misses != deadline_before;
+    const bool accepted =
+        core.counters().snapshots_accepted != accepted_before || core.counters().deadline_misses != deadline_before;
     if (decided && was_fault) return fail("decided while a fault was latched");
     if (decided && can::type_of(f.id) != static_cast<std::uint8_t>(can::MessageType::kSnapshotCommit)) {
       return fail("decided on a frame that commits no snapshot");
@@ -135,7 +138,8 @@ bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const ch
       case 1: {  // a raw frame, biased to this node's IDs
         can::Frame f{};
         const std::uint16_t id = r.u16();
-        f.id = (id & 0x8000U) ? (id & can::kSffMask) : can::frame_id(static_cast<can::MessageType>((id >> 4) & 0x7FU), config.node);
+        f.id = (id & 0x8000U) ? (id & can::kSffMask)
+                              : can::frame_id(static_cast<can::MessageType>((id >> 4) & 0x7FU), config.node);
         if (id & 0x4000U) f.id |= (op & 0x80U) ? can::kEffFlag : can::kRtrFlag;
         f.fd = (op & 0x40U) != 0;
         f.len = static_cast<std::uint8_t>(r.u8() % ((f.fd ? can::kFdMaxLen : can::kClassicMaxLen) + 1));
@@ -158,7 +162,9 @@ bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const ch
         for (int i = 0; i < pending_count; ++i) copy[i] = pending[i];
         const int k = r.u8() % pending_count;
         const std::uint8_t how = r.u8();
-        if (copy[k].len > 0) copy[k].data[how % copy[k].len] = static_cast<std::uint8_t>(copy[k].data[how % copy[k].len] ^ (1U << (how % 8)));
+        if (copy[k].len > 0)
+          copy[k].data[how % copy[k].len] =
+              static_cast<std::uint8_t>(copy[k].data[how % copy[k].len] ^ (1U << (how % 8)));
         for (int i = 0; i < pending_count; ++i) {
           if ((how & 0x80U) && i == k) continue;  // dropped
           if (!feed(copy[i])) return false;
@@ -184,9 +190,7 @@ bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const ch
         if (!feed(e)) return false;
         break;
       }
-      default:
-        core.on_transport_fault(static_cast<std::uint8_t>(1U << (r.u8() % 4)));
-        break;
+      default: core.on_transport_fault(static_cast<std::uint8_t>(1U << (r.u8() % 4))); break;
     }
   }
   return true;

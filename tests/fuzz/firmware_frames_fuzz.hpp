@@ -19,6 +19,7 @@ namespace dsarl::fuzz {
 // Returns false (and *what says which) if an invariant broke. *decisions
 // (if given) grows by the kernel calls, so a test can see the accept paths
 // were reached.
-bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const char** what, std::size_t* decisions = nullptr);
+bool run_firmware_on_frames(const std::uint8_t* data, std::size_t size, const char** what,
+                            std::size_t* decisions = nullptr);
 
 }  // namespace dsarl::fuzz

@@ -20,7 +20,8 @@ TEST(FirmwareFramesStress, RandomInputsKeepTheInvariants) {
     input.resize(static_cast<std::size_t>(length(rng)));
     for (auto& b : input) b = static_cast<std::uint8_t>(byte(rng));
     const char* what = nullptr;
-    ASSERT_TRUE(dsarl::fuzz::run_firmware_on_frames(input.data(), input.size(), &what, &decisions)) << "run " << run << ": " << what;
+    ASSERT_TRUE(dsarl::fuzz::run_firmware_on_frames(input.data(), input.size(), &what, &decisions))
+        << "run " << run << ": " << what;
   }
 }
 

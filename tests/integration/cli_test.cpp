@@ -14,11 +14,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "dsarl/runtime/can_protocol.hpp"
-#include "dsarl/sim/candump_log.hpp"
-#include "dsarl/tools/eval.hpp"
-#include "dsarl/tools/fil.hpp"
 #include "../unit/can_examples.hpp"
+#include "dsarl/bus/candump_log.hpp"
+#include "dsarl/evaluation/eval.hpp"
+#include "dsarl/evaluation/fil.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
 
 namespace {
 
@@ -107,7 +107,8 @@ TEST(Cli, UnwritableOutputIsARuntimeError) {
 
 TEST(Cli, EvalPrintsTheRowAndWritesJson) {
   const auto json_path = temp_dir() / "eval.json";
-  const CliRun r = run("eval --policy orca --setting invisible --cases 4 --first 2 --quiet --json " + json_path.string());
+  const CliRun r =
+      run("eval --policy orca --setting invisible --cases 4 --first 2 --quiet --json " + json_path.string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("Success"), std::string::npos);
   EXPECT_NE(r.output.find("ORCA"), std::string::npos);
@@ -164,11 +165,11 @@ TEST(CliDecode, PrintsFramesWithUnitsAndASummary) {
   }
   CliRun r = run("decode " + log);
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* expected : {"RobotMotion node 1 (FD): robot records", "RobotTheta=1.5708 rad", "HumanVx=-0.500 m/s",
-                               "snapshot of 3 robot + 2 human records, crc ok",
-                               "VelocityCommand node 1: CmdVx=0.250 m/s CmdVy=-0.100 m/s", "; crc ok",
-                               "VelocityCommand node 2:", "crc BAD (expected 0x", "Reset node 2:", "valid reset",
-                               "summary: 6 frames read", "  VelocityCommand         2      1\n"}) {
+  for (const char* expected :
+       {"RobotMotion node 1 (FD): robot records", "RobotTheta=1.5708 rad", "HumanVx=-0.500 m/s",
+        "snapshot of 3 robot + 2 human records, crc ok", "VelocityCommand node 1: CmdVx=0.250 m/s CmdVy=-0.100 m/s",
+        "; crc ok", "VelocityCommand node 2:", "crc BAD (expected 0x", "Reset node 2:", "valid reset",
+        "summary: 6 frames read", "  VelocityCommand         2      1\n"}) {
     EXPECT_NE(r.output.find(expected), std::string::npos) << "missing: " << expected << "\n" << r.output;
   }
   r = run("decode " + log + " --node 2");
@@ -241,8 +242,8 @@ TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
   // No RL episode: the written weights are the initial ones, bit for bit, and
   // the first validation is the initial model's last.
   std::ofstream(dir / "ft_none.json") << R"({"rl_episodes": 0, "val_cases": 2, "batch_size": 50, "capacity": 400})";
-  r = run("train --init-weights " + (dir / "ft_a.json").string() + " --quiet --schedule " + (dir / "ft_none.json").string() +
-          " --out " + (dir / "ft_b.json").string());
+  r = run("train --init-weights " + (dir / "ft_a.json").string() + " --quiet --schedule " +
+          (dir / "ft_none.json").string() + " --out " + (dir / "ft_b.json").string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("from " + (dir / "ft_a.json").string() + " (no IL)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("replay memory refilled"), std::string::npos) << r.output;
@@ -251,7 +252,8 @@ TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
   EXPECT_EQ(b["architecture"], a["architecture"]);
   const auto b_notes = nlohmann::json::parse(b["provenance"]["notes"].get<std::string>());
   EXPECT_EQ(b_notes["validation"][0]["reward"], a_notes["validation"].back()["reward"]);
-  EXPECT_NE(b_notes["initialized_from"]["weights"].get<std::string>().find("ft_a.json (fingerprint "), std::string::npos);
+  EXPECT_NE(b_notes["initialized_from"]["weights"].get<std::string>().find("ft_a.json (fingerprint "),
+            std::string::npos);
   EXPECT_EQ(b_notes["initialized_from"]["notes"]["train_cases_used"], a_notes["train_cases_used"]);
 
   // With RL episodes the weights move; split and resumed, the run is the same.
@@ -276,7 +278,8 @@ TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
   // The file fixes the network: contradicting options are usage errors naming them.
   expect_usage_error("train --init-weights " + (dir / "ft_a.json").string() + " --policy dsarl --out /tmp/x.json",
                      "drop --policy");
-  expect_usage_error("train --init-weights " + (dir / "no_such.json").string() + " --out /tmp/x.json", "--init-weights");
+  expect_usage_error("train --init-weights " + (dir / "no_such.json").string() + " --out /tmp/x.json",
+                     "--init-weights");
 }
 
 // OpenBLAS 0.3.21 takes some CPUs it does not know for a Prescott and runs
@@ -454,8 +457,8 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   const std::string t = text.str();
   EXPECT_NE(t.find("Table 1 (invisible)"), std::string::npos) << t;
   EXPECT_NE(t.find("Table 2 (visible)"), std::string::npos) << t;
-  EXPECT_NE(t.find("| DSARL | CV |"), std::string::npos) << t;           // the trained model has a row
-  EXPECT_NE(t.find("0.3439"), std::string::npos) << t;                  // beside the paper's DSARL reward
+  EXPECT_NE(t.find("| DSARL | CV |"), std::string::npos) << t;            // the trained model has a row
+  EXPECT_NE(t.find("0.3439"), std::string::npos) << t;                    // beside the paper's DSARL reward
   EXPECT_NE(t.find("SARL | | not trained yet"), std::string::npos) << t;  // missing models are said so
 
   // A Markdown file that cannot be written is an error naming it, not a silent no-op.
@@ -468,9 +471,14 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
 TEST(CliTrain, BadScheduleIsAUsageError) {
   const auto dir = temp_dir();
   std::ofstream(dir / "bad_schedule.json") << R"({"il_epocs": 3})";
-  expect_usage_error("train --out /tmp/x.json --schedule " + (dir / "bad_schedule.json").string(), "schedule.il_epocs: unknown key");
+  expect_usage_error("train --out /tmp/x.json --schedule " + (dir / "bad_schedule.json").string(),
+                     "schedule.il_epocs: unknown key");
   expect_usage_error("train --policy transformer --out /tmp/x.json", "--policy");
   expect_usage_error("train", "--out");
+  // Refused before any training (the first checkpoint would fail minutes in), in one line.
+  expect_usage_error("train --out " + (dir / "no_such_folder" / "x.json").string(), "--out: folder ");
+  expect_usage_error("train --out /tmp/x.json --checkpoint " + (dir / "no_such_folder" / "x.ckpt").string(),
+                     "--checkpoint: folder ");
 }
 #endif
 
@@ -515,26 +523,28 @@ TEST(CliCodegen, WritesKernelAndReport) {
     ASSERT_TRUE(footprint["stack_bytes"].is_number_integer()) << footprint.dump();
     EXPECT_GT(footprint["stack_bytes"].get<int>(), 0);
     EXPECT_EQ(footprint["stack_path"][0], "dsarl_generated::my_sarl::decide") << footprint.dump();
-    EXPECT_NE(r.output.find("worst-case stack of decide() on Cortex-M4: " + std::to_string(footprint["stack_bytes"].get<int>()) +
-                            " bytes"),
+    EXPECT_NE(r.output.find("worst-case stack of decide() on Cortex-M4: " +
+                            std::to_string(footprint["stack_bytes"].get<int>()) + " bytes"),
               std::string::npos)
         << r.output;
     std::ifstream md(dir / "my_sarl_report.md");
     std::stringstream mds;
     mds << md.rdbuf();
-    EXPECT_NE(mds.str().find("Worst-case stack of decide() on Cortex-M4: **" + std::to_string(footprint["stack_bytes"].get<int>()) +
-                             " bytes**"),
+    EXPECT_NE(mds.str().find("Worst-case stack of decide() on Cortex-M4: **" +
+                             std::to_string(footprint["stack_bytes"].get<int>()) + " bytes**"),
               std::string::npos)
         << mds.str();
   } else {
     EXPECT_TRUE(footprint["stack_bytes"].is_null());
-    EXPECT_NE(footprint["stack_not_computed"].get<std::string>().find("arm-none-eabi-g++ not found"), std::string::npos);
+    EXPECT_NE(footprint["stack_not_computed"].get<std::string>().find("arm-none-eabi-g++ not found"),
+              std::string::npos);
   }
   const auto skipped = temp_dir() / "gen_no_stack";
   const CliRun n = run("codegen " + weights_file("sarl_invisible.json") + " --out " + skipped.string() +
                        " --name my_sarl --calibration-episodes 1 --no-stack-bound --quiet");
   ASSERT_EQ(n.code, 0) << n.output;
-  EXPECT_NE(n.output.find("worst-case stack of decide() on Cortex-M4: not computed (--no-stack-bound)"), std::string::npos)
+  EXPECT_NE(n.output.find("worst-case stack of decide() on Cortex-M4: not computed (--no-stack-bound)"),
+            std::string::npos)
       << n.output;
 }
 
@@ -542,8 +552,8 @@ TEST(CliCodegen, WritesKernelAndReport) {
 // calibration; the same report sections and stack bound as fixed point.
 TEST(CliCodegen, FloatWritesKernelAndReport) {
   const auto dir = temp_dir() / "gen_float";
-  const CliRun r = run("codegen " + weights_file("dsarl_invisible.json") + " --out " + dir.string() +
-                       " --precision float --quiet");
+  const CliRun r =
+      run("codegen " + weights_file("dsarl_invisible.json") + " --out " + dir.string() + " --precision float --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("dsarl float32, 80 actions, no calibration"), std::string::npos) << r.output;
   for (const char* f : {"dsarl_invisible_float.hpp", "dsarl_invisible_float.cpp", "dsarl_invisible_float_report.md",
@@ -588,17 +598,20 @@ TEST(CliCompare, ReportsAgreementAndWhereTheLargestErrorIs) {
   EXPECT_NE(r.output.find("q16: largest error of discount*V at test case " + std::to_string(worst_case) + ", t = "),
             std::string::npos)
       << r.output;
-  EXPECT_NE(r.output.find("(rerun: --first " + std::to_string(worst_case) + " --cases 1)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("(rerun: --first " + std::to_string(worst_case) + " --cases 1)"), std::string::npos)
+      << r.output;
   // Rerunning that one case finds the same maximum there.
   const auto json1 = temp_dir() / "compare1.json";
-  const CliRun one = run("compare --policy " + weights_file("sarl_invisible.json") + " --engines q16 --first " +
-                         std::to_string(worst_case) + " --cases 1 --calibration-episodes 2 --quiet --json " + json1.string());
+  const CliRun one =
+      run("compare --policy " + weights_file("sarl_invisible.json") + " --engines q16 --first " +
+          std::to_string(worst_case) + " --cases 1 --calibration-episodes 2 --quiet --json " + json1.string());
   ASSERT_EQ(one.code, 0) << one.output;
   std::ifstream in1(json1);
   const nlohmann::json j1 = nlohmann::json::parse(in1);
   EXPECT_EQ(j1[0]["max_network_error"].get<double>(), j[0]["max_network_error"].get<double>());
   EXPECT_EQ(j1[0]["max_network_error_at"], at);
-  expect_usage_error("compare --policy " + weights_file("sarl_invisible.json") + " --first 499 --cases 5", "exceeds the 500 test cases");
+  expect_usage_error("compare --policy " + weights_file("sarl_invisible.json") + " --first 499 --cases 5",
+                     "exceeds the 500 test cases");
 }
 
 // A cross compiler that fails (here a stand-in that exits 1, as one without
@@ -648,21 +661,23 @@ TEST(CliCodegen, CorruptedWeightsFailClearlyAndWriteNothing) {
     const auto dir = temp_dir() / ("gen_" + c.name);
     const CliRun r = run("codegen " + file.string() + " --out " + dir.string() + " --quiet");
     EXPECT_EQ(r.code, 2) << c.name << "\n" << r.output;
-    EXPECT_NE(r.output.find(c.mention), std::string::npos) << c.name << " should mention " << c.mention << ":\n" << r.output;
+    EXPECT_NE(r.output.find(c.mention), std::string::npos) << c.name << " should mention " << c.mention << ":\n"
+                                                           << r.output;
     EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one line:\n" << r.output;
     EXPECT_EQ(files_in(dir), 0u) << c.name;
   }
-  expect_usage_error("codegen " + weights_file("dsarl_invisible.json") + " --out " + (temp_dir() / "x").string() +
-                         " --precision q4",
-                     "--precision");
+  expect_usage_error(
+      "codegen " + weights_file("dsarl_invisible.json") + " --out " + (temp_dir() / "x").string() + " --precision q4",
+      "--precision");
 }
 
 // --int16-layers: the named MLP keeps int16 weights in the generated tables,
 // the report says so, and names the option does not apply to are refused.
 TEST(CliCodegen, Int16LayersKeepTheNamedMlpInInt16) {
   const auto dir = temp_dir() / "gen_mixed";
-  const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
-                       " --precision q8w16 --int16-layers mlp3 --name mixed --calibration-episodes 1 --no-stack-bound --quiet");
+  const CliRun r =
+      run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+          " --precision q8w16 --int16-layers mlp3 --name mixed --calibration-episodes 1 --no-stack-bound --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream src(dir / "mixed.cpp");
   std::stringstream ss;
@@ -679,7 +694,8 @@ TEST(CliCodegen, Int16LayersKeepTheNamedMlpInInt16) {
   }
 
   const std::string sarl = weights_file("sarl_invisible.json");
-  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_mixed_q16").string() + " --int16-layers mlp2", "q8w16 only");
+  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_mixed_q16").string() + " --int16-layers mlp2",
+                     "q8w16 only");
   expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_mixed_bad").string() +
                          " --precision q8w16 --int16-layers mlp7 --quiet",
                      "'mlp7'");
@@ -693,8 +709,9 @@ TEST(CliCodegen, Int16LayersKeepTheNamedMlpInInt16) {
 // in both reports; the tables keep exactly those MLPs in int16.
 TEST(CliCodegen, Int16LayersAutoIsTheDefaultAndItsChoiceIsReported) {
   const auto dir = temp_dir() / "gen_auto";
-  const CliRun r = run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
-                       " --precision q8w16 --int16-target 0.95 --name chosen --calibration-episodes 2 --no-stack-bound --quiet");
+  const CliRun r =
+      run("codegen " + weights_file("sarl_invisible.json") + " --out " + dir.string() +
+          " --precision q8w16 --int16-target 0.95 --name chosen --calibration-episodes 2 --no-stack-bound --quiet");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("chosen on the calibration decisions"), std::string::npos) << r.output;
   std::ifstream report_in(dir / "chosen_report.json");
@@ -722,14 +739,16 @@ TEST(CliCodegen, Int16LayersAutoIsTheDefaultAndItsChoiceIsReported) {
   expect_usage_error("codegen " + sarl + out + " --int16-layers auto,mlp2", "stands alone");
   expect_usage_error("codegen " + sarl + out + " --int16-layers mlp2 --int16-target 0.9", "auto only");
   expect_usage_error("codegen " + sarl + out + " --int16-target 1.5", "--int16-target");
-  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_auto_q16").string() + " --int16-target 0.9", "q8w16 only");
+  expect_usage_error("codegen " + sarl + " --out " + (temp_dir() / "gen_auto_q16").string() + " --int16-target 0.9",
+                     "q8w16 only");
 }
 
 TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
   expect_usage_error("eval --policy orca --engine q16 --cases 1", "--engine");
   expect_usage_error("eval --policy orca --engine float32 --cases 1", "--engine");
-  expect_usage_error("eval --policy " + weights_file("sarl_invisible.json") + " --engine q16 --lookahead oracle --cases 1",
-                     "constant velocity");
+  expect_usage_error(
+      "eval --policy " + weights_file("sarl_invisible.json") + " --engine q16 --lookahead oracle --cases 1",
+      "constant velocity");
 }
 
 // dsarl-fil, built around a generated kernel (here the test build's
@@ -737,8 +756,8 @@ TEST(CliCodegen, EvalEngineRejectsOrcaAndOracle) {
 // case against the same weights quantized in memory.
 TEST(CliFil, GeneratedKernelInTheFirmwareMatchesTheInMemoryQuantization) {
   const auto json = temp_dir() / "fil_generated.json";
-  const CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --cases 8 --quiet --json " +
-                                                      json.string());
+  const CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") +
+                                                      " --cases 8 --quiet --json " + json.string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("firmware kernel: dsarl_generated::dsarl_invisible_q16"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("case by case: 8 of 8 identical"), std::string::npos) << r.output;
@@ -759,8 +778,8 @@ TEST(CliPlant, ReferenceRunEqualsTheFirmwareInTheLoopAndExpectChecksTheFile) {
   const std::string policy = "--policy " + weights_file("dsarl_invisible.json") + " --kernel generated";
   CliRun r = run_program(DSARL_PLANT_PROGRAM, policy + " --first 3 --cases 4 --reference-out " + reference.string());
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --first 3 --cases 4 --quiet --no-compare --json " +
-                                         fil.string());
+  r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") +
+                                         " --first 3 --cases 4 --quiet --no-compare --json " + fil.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream rin(reference), fin(fil);
   const nlohmann::json rj = nlohmann::json::parse(rin), fj = nlohmann::json::parse(fin);
@@ -788,9 +807,11 @@ TEST(CliPlant, ReferenceRunEqualsTheFirmwareInTheLoopAndExpectChecksTheFile) {
 }
 
 TEST(CliPlant, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
-  CliRun r = run_program(DSARL_PLANT_PROGRAM, "--policy " + weights_file("sarl_invisible.json") + " --kernel generated --cases 1");
+  CliRun r = run_program(DSARL_PLANT_PROGRAM,
+                         "--policy " + weights_file("sarl_invisible.json") + " --kernel generated --cases 1");
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"), std::string::npos)
+  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"),
+            std::string::npos)
       << r.output;
   const std::string policy = "--policy " + weights_file("dsarl_invisible.json") + " --kernel generated --cases 1 ";
   r = run_program(DSARL_PLANT_PROGRAM, policy + "--engine q8w16");
@@ -801,7 +822,8 @@ TEST(CliPlant, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
   EXPECT_NE(r.output.find("--max-humans 5, but the built-in kernel has 10"), std::string::npos) << r.output;
   // The kernel's own values are accepted, and recorded as the run's identity.
   const auto reference = temp_dir() / "plant_reference_identity.json";
-  r = run_program(DSARL_PLANT_PROGRAM, policy + "--engine q16 --calibration-episodes 5 --reference-out " + reference.string());
+  r = run_program(DSARL_PLANT_PROGRAM,
+                  policy + "--engine q16 --calibration-episodes 5 --reference-out " + reference.string());
   ASSERT_EQ(r.code, 0) << r.output;
   std::ifstream in(reference);
   const nlohmann::json j = nlohmann::json::parse(in);
@@ -813,7 +835,8 @@ TEST(CliPlant, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
 TEST(CliFil, GeneratedKernelRefusesOtherWeightsAndKernelOptions) {
   CliRun r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("sarl_invisible.json") + " --cases 1 --quiet");
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"), std::string::npos)
+  EXPECT_NE(r.output.find("is not the weights file this program's kernel dsarl_invisible_q16 was generated from"),
+            std::string::npos)
       << r.output;
   r = run_program(DSARL_FIL_PROGRAM, "--policy " + weights_file("dsarl_invisible.json") + " --engine q8w16");
   EXPECT_EQ(r.code, 2) << r.output;

@@ -64,10 +64,11 @@ bool python_has_torch() {
   return ok;
 }
 
-#define SKIP_WITHOUT_TORCH()                                                                                    \
-  if (!python_has_torch()) {                                                                                    \
-    GTEST_SKIP() << kPython << " cannot import torch (apt-get install python3-torch): CrowdNav's network cannot " \
-                    "be run, so there is nothing to compare against";                                           \
+#define SKIP_WITHOUT_TORCH()                                                                           \
+  if (!python_has_torch()) {                                                                           \
+    GTEST_SKIP() << kPython                                                                            \
+                 << " cannot import torch (apt-get install python3-torch): CrowdNav's network cannot " \
+                    "be run, so there is nothing to compare against";                                  \
   }
 
 // Runs the script; returns the .pth path (and rows/expected paths when not corrupt).
@@ -78,7 +79,8 @@ fs::path make_model(bool with_om, const std::string& corrupt = "") {
   std::string cmd = std::string(kPython) + " " + DSARL_CROWDNAV_SCRIPT + " --with-om " + (with_om ? "1" : "0") +
                     " --pth " + pth.string();
   if (corrupt.empty()) {
-    cmd += " --rows " + (dir / (stem + "_rows.json")).string() + " --expected " + (dir / (stem + "_expected.json")).string();
+    cmd += " --rows " + (dir / (stem + "_rows.json")).string() + " --expected " +
+           (dir / (stem + "_expected.json")).string();
   } else {
     cmd += " --corrupt " + corrupt;
   }
@@ -97,7 +99,8 @@ void expect_one_line_error(const CliRun& r, const fs::path& file, const std::vec
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_EQ(r.output.rfind("dsarl: error: " + file.string() + ": ", 0), 0u) << r.output;
   EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "not one line:\n" << r.output;
-  for (const auto& n : needles) EXPECT_NE(r.output.find(n), std::string::npos) << "should mention '" << n << "':\n" << r.output;
+  for (const auto& n : needles)
+    EXPECT_NE(r.output.find(n), std::string::npos) << "should mention '" << n << "':\n" << r.output;
 }
 
 void check_against_crowdnav(bool with_om) {
@@ -170,7 +173,8 @@ TEST(CrowdnavImport, OmSarlValuesEqualCrowdNavs) {
 TEST(CrowdnavImport, WrongVariantSaysWhichOneItIs) {
   SKIP_WITHOUT_TORCH();
   const fs::path pth = make_model(false, "");
-  const CliRun r = dsarl("import-crowdnav " + pth.string() + " --policy om-sarl --out " + (temp_dir() / "x.json").string());
+  const CliRun r =
+      dsarl("import-crowdnav " + pth.string() + " --policy om-sarl --out " + (temp_dir() / "x.json").string());
   expect_one_line_error(r, pth, {"tensors.mlp1.0.weight", "[150, 13]", "expected [150, 61]", "--policy sarl"});
   EXPECT_FALSE(fs::exists(temp_dir() / "x.json"));
 }
@@ -233,7 +237,8 @@ TEST(CrowdnavImport, TruncatedAndForeignFilesAreClearErrors) {
     EXPECT_FALSE(fs::exists(out));
   }
   // A missing file is a usage error from the option check.
-  const CliRun r = dsarl("import-crowdnav " + (dir / "nonexistent.pth").string() + " --policy sarl --out " + out.string());
+  const CliRun r =
+      dsarl("import-crowdnav " + (dir / "nonexistent.pth").string() + " --policy sarl --out " + out.string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("nonexistent.pth"), std::string::npos) << r.output;
   EXPECT_EQ(dsarl("import-crowdnav " + good.string() + " --policy lm-sarl --out " + out.string()).code, 2);
@@ -269,15 +274,19 @@ TEST(CrowdnavImport, CorruptedBytesNeverCrash) {
       ADD_FAILURE() << what << ": not a ModelError: " << e.what();
     }
   };
-  for (int k = 1; k < 60; ++k) attempt(bytes.substr(0, bytes.size() * k / 60), "truncated at " + std::to_string(k) + "/60");
+  for (int k = 1; k < 60; ++k)
+    attempt(bytes.substr(0, bytes.size() * k / 60), "truncated at " + std::to_string(k) + "/60");
   // Flip bytes in the pickle and the zip directory (the start and end of the
   // file), where a bad byte changes structure, and anywhere.
   for (int k = 0; k < 300; ++k) {
     std::string b = bytes;
     std::size_t at = 0;
-    if (k % 3 == 0) at = rng() % std::min<std::size_t>(b.size(), 2400);
-    else if (k % 3 == 1) at = b.size() - 1 - rng() % std::min<std::size_t>(b.size(), 3000);
-    else at = rng() % b.size();
+    if (k % 3 == 0)
+      at = rng() % std::min<std::size_t>(b.size(), 2400);
+    else if (k % 3 == 1)
+      at = b.size() - 1 - rng() % std::min<std::size_t>(b.size(), 3000);
+    else
+      at = rng() % b.size();
     b[at] = static_cast<char>(b[at] ^ static_cast<char>(1u + rng() % 255u));
     attempt(b, "byte " + std::to_string(at) + " changed");
   }

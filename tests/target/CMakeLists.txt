@@ -88,6 +88,12 @@ target_link_libraries(systick_on_target PRIVATE dsarl_mps2)
 set_target_properties(systick_on_target PROPERTIES SUFFIX .elf)
 dsarl_warnings(systick_on_target)
 
+# The Armv7E-M layer kernels at other widths than the shipped model's.
+add_executable(kernel_widths_on_target kernel_widths_on_target.cpp)
+target_link_libraries(kernel_widths_on_target PRIVATE dsarl_mps2)
+set_target_properties(kernel_widths_on_target PROPERTIES SUFFIX .elf)
+dsarl_warnings(kernel_widths_on_target)
+
 # The no-heap check must be able to fail: an image that calls malloc, built
 # only by the test that expects its link to fail.
 add_executable(malloc_probe malloc_probe.cpp)

@@ -57,7 +57,7 @@ foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)
 endforeach()
 add_executable(dsarl_target_inputs ${CMAKE_CURRENT_LIST_DIR}/make_target_inputs.cpp)
 target_include_directories(dsarl_target_inputs PRIVATE ${CMAKE_CURRENT_LIST_DIR})
-target_link_libraries(dsarl_target_inputs PRIVATE dsarl_codegen)
+target_link_libraries(dsarl_target_inputs PRIVATE dsarl_codegen dsarl_plant)
 foreach(kernel IN LISTS DSARL_TARGET_TEST_KERNELS)
   target_link_libraries(dsarl_target_inputs PRIVATE dsarl_target_host_${kernel})
 endforeach()
@@ -113,8 +113,9 @@ endif()
 
 # The portable kernels, which no host build runs otherwise (x86 takes the
 # AVX2 path, Cortex-M the DSP one), against the reference kernels.
-add_executable(dsarl_kernels_portable_tests ${CMAKE_CURRENT_LIST_DIR}/../unit/kernels_test.cpp)
+add_executable(dsarl_kernels_portable_tests ${CMAKE_CURRENT_LIST_DIR}/../unit/kernels_test.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/../unit/kernel_widths_test.cpp)
 target_compile_definitions(dsarl_kernels_portable_tests PRIVATE DSARL_PORTABLE_KERNELS=1)
 target_link_libraries(dsarl_kernels_portable_tests PRIVATE dsarl_runtime GTest::gtest_main)
 dsarl_warnings(dsarl_kernels_portable_tests)
-gtest_discover_tests(dsarl_kernels_portable_tests TEST_PREFIX portable. DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120)
+gtest_discover_tests(dsarl_kernels_portable_tests TEST_PREFIX portable. DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES LABELS target)

@@ -38,6 +38,11 @@ function(dsarl_qemu_tests prefix machine image_dir cross_build_dir)
             -semihosting-config enable=on,target=native -kernel ${image_dir}/systick_on_target.elf)
   set_tests_properties(target_${prefix}_systick_never_steps_back PROPERTIES TIMEOUT 300
     PASS_REGULAR_EXPRESSION "systick reads [0-9]+ backwards 0 ")
+  add_test(NAME target_${prefix}_kernel_widths_bit_exact
+    COMMAND ${DSARL_QEMU} -M ${machine} -nographic -monitor none -serial none
+            -semihosting-config enable=on,target=native -kernel ${image_dir}/kernel_widths_on_target.elf)
+  set_tests_properties(target_${prefix}_kernel_widths_bit_exact PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "kernel_widths cases [0-9]+ mismatches 0")
   add_test(NAME target_${prefix}_malloc_fails_to_link
     COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${cross_build_dir} -P ${DSARL_QEMU_SCRIPTS}/expect_no_heap_link_error.cmake)
 endfunction()

@@ -11,8 +11,8 @@
 #include <cstdint>
 
 #include DSARL_KERNEL_HEADER
-#include "firmware_run.hpp"
 #include "entry.hpp"
+#include "firmware_run.hpp"
 #include "semihosting.hpp"
 #include "stack_paint.hpp"
 #include "systick.hpp"
@@ -30,8 +30,8 @@ constexpr int kDecideStackWindowWords = 2048;
 std::uint32_t g_decide_stack_max = 0;
 
 void decide(void*, const dsarl::q::Observation& observation, dsarl::q::Decision& decision) {
-  const std::uint32_t used = dsarl_target::stack_of_call<kDecideStackWindowWords>(
-      [&] { DSARL_KERNEL::decide(observation, decision); });
+  const std::uint32_t used =
+      dsarl_target::stack_of_call<kDecideStackWindowWords>([&] { DSARL_KERNEL::decide(observation, decision); });
   if (used > g_decide_stack_max) g_decide_stack_max = used;
 }
 

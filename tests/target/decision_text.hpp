@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "dsarl/runtime/qpolicy.hpp"
+#include "dsarl/runtime/nn/qpolicy.hpp"
 
 namespace dsarl_target {
 

@@ -24,7 +24,7 @@
 #include <cstdint>
 
 #include "decision_text.hpp"
-#include "dsarl/runtime/firmware_core.hpp"
+#include "dsarl/runtime/firmware/firmware_core.hpp"
 #include "observation_bundle.hpp"
 
 namespace dsarl_target {

@@ -11,8 +11,8 @@
 #include <cstdint>
 
 #include DSARL_KERNEL_HEADER
-#include "firmware_run.hpp"
 #include "entry.hpp"
+#include "firmware_run.hpp"
 #include "semihosting.hpp"
 #include "stack_paint.hpp"
 #include "systick.hpp"

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "dsarl/codegen/recorded_observations.hpp"
-#include "dsarl/sim/plant.hpp"
+#include "dsarl/plant/plant.hpp"
 #include "dsarl_q16_h16.hpp"
 #include "dsarl_q8w16_h16.hpp"
 #include "firmware_run.hpp"
@@ -63,15 +63,16 @@ std::vector<std::int32_t> snapshot_words(const std::vector<dsarl::codegen::Recor
   std::vector<std::int32_t> words;
   for (std::size_t i = 0; i < scenes.size(); ++i) {
     const auto timestamp_ms = static_cast<std::uint16_t>(250 * i);
-    const dsarl::can::Snapshot snap =
-        dsarl::sim::snapshot_from_world(scenes[i].robot, scenes[i].humans, static_cast<std::uint16_t>(i + 1), timestamp_ms);
+    const dsarl::can::Snapshot snap = dsarl::sim::snapshot_from_world(scenes[i].robot, scenes[i].humans,
+                                                                      static_cast<std::uint16_t>(i + 1), timestamp_ms);
     dsarl::can::Frame frames[dsarl_target::SnapshotFrames::kCapacity];
     const int n = dsarl::can::encode_snapshot(0, snap, false, frames, dsarl_target::SnapshotFrames::kCapacity);
     if (n < 0) {
       std::fprintf(stderr, "dsarl_target_inputs: scene %zu does not fit a snapshot bundle\n", i);
       std::exit(1);
     }
-    dsarl_target::pack_snapshot(static_cast<std::uint32_t>(250 * i + 3), frames, n, [&](std::int32_t w) { words.push_back(w); });
+    dsarl_target::pack_snapshot(static_cast<std::uint32_t>(250 * i + 3), frames, n,
+                                [&](std::int32_t w) { words.push_back(w); });
   }
   return words;
 }
@@ -147,8 +148,8 @@ int main(int argc, char** argv) {
       << bundle_array("kBenchSnapshot", bench_snapshot) << "}  // namespace\n\n"
       << "extern const ObservationBundle kRecordedSnapshots;\nextern const ObservationBundle kBenchObservations;\n"
       << "extern const ObservationBundle kBenchSnapshot;\n"
-      << "const ObservationBundle kRecordedSnapshots = {kSnapshotWords, sizeof kSnapshotWords / 4, "
-      << scenes.size() << "};\n"
+      << "const ObservationBundle kRecordedSnapshots = {kSnapshotWords, sizeof kSnapshotWords / 4, " << scenes.size()
+      << "};\n"
       << "const ObservationBundle kBenchObservations = {kBenchWords, sizeof kBenchWords / 4, 2};\n"
       << "const ObservationBundle kBenchSnapshot = {kBenchSnapshotWords, sizeof kBenchSnapshotWords / 4, 1};\n\n"
       << "}  // namespace dsarl_target\n";
@@ -173,7 +174,8 @@ int main(int argc, char** argv) {
     dsarl::fw::Outbox out;
     std::size_t offset = 0;
     for (std::size_t i = 0; i < scenes.size(); ++i) {
-      const int used = dsarl_target::unpack_snapshot(snapshots.data() + offset, static_cast<int>(snapshots.size() - offset), s);
+      const int used =
+          dsarl_target::unpack_snapshot(snapshots.data() + offset, static_cast<int>(snapshots.size() - offset), s);
       if (used == 0) {
         std::fprintf(stderr, "dsarl_target_inputs: snapshot %zu does not unpack\n", i);
         return 1;
@@ -183,7 +185,8 @@ int main(int argc, char** argv) {
       // Every recorded snapshot is fresh, in order and valid: each must be
       // answered by exactly one policy or idle command.
       if (out.count != 1) {
-        std::fprintf(stderr, "dsarl_target_inputs: snapshot %zu got %d frames from the firmware core, not 1\n", i, out.count);
+        std::fprintf(stderr, "dsarl_target_inputs: snapshot %zu got %d frames from the firmware core, not 1\n", i,
+                     out.count);
         return 1;
       }
       dsarl_target::format_command(static_cast<int>(i), out, line);

@@ -9,10 +9,10 @@
 
 #include DSARL_KERNEL_HEADER
 #include "decision_text.hpp"
-#include "dsarl/runtime/qnet_hoisted.hpp"
-#include "dsarl/runtime/qnet_reference.hpp"
-#include "observation_bundle.hpp"
+#include "dsarl/runtime/nn/qnet_hoisted.hpp"
+#include "dsarl/runtime/nn/qnet_reference.hpp"
 #include "entry.hpp"
+#include "observation_bundle.hpp"
 #include "semihosting.hpp"
 #include "systick.hpp"
 
@@ -24,6 +24,7 @@ namespace {
 
 using namespace dsarl_target;
 namespace q = dsarl::q;
+using Widths = DSARL_KERNEL::KernelWidths;  // the layer widths the kernel's decide() unrolls
 
 constexpr int kHumans = 16;
 constexpr int kMapSize = DSARL_KERNEL::kInputDim - dsarl::kJointDim;
@@ -65,7 +66,9 @@ void report(const char* what, const char* name, int rows, std::int64_t macs, std
 // count does not depend on the values).
 void dense(const char* name, const q::DenseLayer& L, int rows) {
   for (int r = 0; r < rows; ++r) g_init[r] = L.bias;
-  const std::int64_t n = instructions([&] { q::layer_rows(L, &g_x[0][0], kWidth, rows, 0, L.in, g_init, &g_y[0][0], kWidth); });
+  const std::int64_t n = instructions([&] {
+    q::layer_rows<q::WeightTypes::kAny, Widths>(L, &g_x[0][0], kWidth, rows, 0, L.in, g_init, &g_y[0][0], kWidth);
+  });
   report("layer", name, rows, static_cast<std::int64_t>(rows) * L.in * L.out, n);
 }
 
@@ -98,13 +101,15 @@ int target_main() {
   // Layer kinds, as the hoisted engine runs them for 5 humans.
   const q::Network& net = p.net;
   for (int r = 0; r < kRows; ++r) g_init[r] = net.mlp1.layers[0].bias;
-  report("layer", "mlp1_action_columns", kRows, static_cast<std::int64_t>(kRows) * dsarl::kJointDim * net.mlp1.layers[0].out,
-         instructions([&] {
-           q::layer_rows(net.mlp1.layers[0], &g_x[0][0], kWidth, kRows, 0, dsarl::kJointDim, g_init, &g_y[0][0], kWidth);
+  report("layer", "mlp1_action_columns", kRows,
+         static_cast<std::int64_t>(kRows) * dsarl::kJointDim * net.mlp1.layers[0].out, instructions([&] {
+           q::layer_rows<q::WeightTypes::kAny, Widths>(net.mlp1.layers[0], &g_x[0][0], kWidth, kRows, 0,
+                                                       dsarl::kJointDim, g_init, &g_y[0][0], kWidth);
          }));
   report("layer", "mlp1_map_columns_per_decision", 5, static_cast<std::int64_t>(5) * kMapSize * net.mlp1.layers[0].out,
          instructions([&] {
-           q::layer_accumulate_rows(net.mlp1.layers[0], &g_x[0][0], kWidth, 5, dsarl::kJointDim, kMapSize, &g_acc[0][0], kWidth);
+           q::layer_accumulate_rows<q::WeightTypes::kAny, Widths>(net.mlp1.layers[0], &g_x[0][0], kWidth, 5,
+                                                                  dsarl::kJointDim, kMapSize, &g_acc[0][0], kWidth);
          }));
   dense("mlp1_hidden", net.mlp1.layers[1], kRows);
   dense("mlp2_hidden", net.mlp2.layers[0], kRows);
@@ -117,7 +122,8 @@ int target_main() {
   report("layer", "weighted_sum_5x100", 5, 5 * pd,
          instructions([&] { q::weighted_sum_ref(g_weights, &g_x[0][0], 5, pd, kWidth, g_acc[0]); }));
   bool ok = false;
-  report("layer", "begin_decision_maps", 5, 0, instructions([&] { ok = q::begin_decision(p, g_obs[0], g_decision, g_ctx); }));
+  report("layer", "begin_decision_maps", 5, 0,
+         instructions([&] { ok = q::begin_decision(p, g_obs[0], g_decision, g_ctx); }));
   if (!ok) return 1;
   report("layer", "action_features_and_reward", 5, 0,
          instructions([&] { q::action_features(p, g_ctx, 7, &g_features[0][0], dsarl::kJointDim + 1); }));

@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <initializer_list>
 
-#include "dsarl/runtime/can_protocol.hpp"
-#include "dsarl/runtime/qpolicy.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
+#include "dsarl/runtime/nn/qpolicy.hpp"
 
 namespace dsarl_target {
 

@@ -15,7 +15,7 @@
 namespace {
 
 constexpr std::uint64_t kPeriod = std::uint64_t{1} << 24;  // ticks per wrap
-constexpr std::uint64_t kWraps = 4;                         // about 2.7 s of host time without -icount
+constexpr std::uint64_t kWraps = 4;                        // about 2.7 s of host time without -icount
 
 dsarl_target::LineBuffer g_line;
 

@@ -11,9 +11,9 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/bus.hpp"
-#include "dsarl/sim/bus_plant.hpp"
-#include "dsarl/sim/firmware_loop.hpp"
+#include "dsarl/bus/bus.hpp"
+#include "dsarl/firmware/firmware_loop.hpp"
+#include "dsarl/plant/bus_plant.hpp"
 
 namespace dsarl::sim {
 namespace {
@@ -31,7 +31,9 @@ void moving_kernel(void*, const q::Observation&, q::Decision& d) {
 std::uint64_t monotonic_us(void*) { return static_cast<std::uint64_t>(std::llround(monotonic_now_s() * 1e6)); }
 
 bool zero(const can::VelocityCommand& c) { return c.vx == 0 && c.vy == 0; }
-bool answers(const can::VelocityCommand& c, std::uint8_t echo) { return c.mode == can::CommandMode::kPolicy && c.sequence_echo == echo; }
+bool answers(const can::VelocityCommand& c, std::uint8_t echo) {
+  return c.mode == can::CommandMode::kPolicy && c.sequence_echo == echo;
+}
 
 struct Step {
   std::uint8_t echo = 0;                       // the snapshot's sequence, low byte

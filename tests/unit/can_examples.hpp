@@ -2,7 +2,7 @@
 // encode, log and decode it.
 #pragma once
 
-#include "dsarl/runtime/can_protocol.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
 
 namespace dsarl::can::test {
 

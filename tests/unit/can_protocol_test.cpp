@@ -1,4 +1,4 @@
-// The CAN protocol (runtime/include/dsarl/runtime/can_protocol.hpp): CRC
+// The CAN protocol (runtime/include/dsarl/runtime/can/can_protocol.hpp): CRC
 // test vectors, the bit layout of every message, command/reset validation,
 // snapshot framing (classic and FD), unit conversions; and the drift tests:
 // dsarl.dbc and PROTOCOL.md against the C++ table.
@@ -17,9 +17,9 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/runtime/can_protocol.hpp"
-#include "dsarl/sim/candump_log.hpp"
 #include "can_examples.hpp"
+#include "dsarl/bus/candump_log.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
 
 namespace {
 
@@ -122,7 +122,8 @@ TEST(CanTable, IdIsTypeThenNodeAndLowerTypesWinArbitration) {
 // --------------------------------------------------- records, bit layout --
 
 TEST(CanRecords, RobotMotionRoundTripsExtremesLittleEndian) {
-  const RobotMotionRecord cases[] = {{0, 0, 0, 0}, {-32768, 32767, -1, 1}, {0x1234, -0x1234, 32767, -32768}, {-2000, 2000, 250, -100}};
+  const RobotMotionRecord cases[] = {
+      {0, 0, 0, 0}, {-32768, 32767, -1, 1}, {0x1234, -0x1234, 32767, -32768}, {-2000, 2000, 250, -100}};
   for (const RobotMotionRecord& r : cases) {
     std::uint8_t d[8];
     std::memset(d, 0xA5, sizeof d);
@@ -209,8 +210,12 @@ TEST(CanCommand, EncodeDecodeRoundTripsEveryModeCounterAndExtremes) {
   for (std::uint8_t node : {std::uint8_t{0}, std::uint8_t{7}, kMaxNode}) {
     for (int mode = 0; mode <= 3; ++mode) {
       for (std::uint8_t counter = 0; counter < kCounterModulo; ++counter) {
-        const VelocityCommand c{static_cast<std::int16_t>(-32768 + counter), static_cast<std::int16_t>(32767 - mode), kNoAction,
-                                static_cast<std::uint8_t>(255 - counter), counter, static_cast<CommandMode>(mode)};
+        const VelocityCommand c{static_cast<std::int16_t>(-32768 + counter),
+                                static_cast<std::int16_t>(32767 - mode),
+                                kNoAction,
+                                static_cast<std::uint8_t>(255 - counter),
+                                counter,
+                                static_cast<CommandMode>(mode)};
         const Frame f = encode_command(node, c);
         EXPECT_EQ(f.id, frame_id(MessageType::kVelocityCommand, node));
         EXPECT_EQ(f.len, 8);
@@ -269,7 +274,8 @@ TEST(CanCommand, DecodeRejectsReservedCounterAndUnknownModesWithAValidCrc) {
   VelocityCommand out{};
   EXPECT_EQ(decode_command(command_with(14, 3), out), DecodeError::kOk);
   EXPECT_EQ(decode_command(command_with(15, 0), out), DecodeError::kBadField);
-  for (std::uint8_t mode = 4; mode < 16; ++mode) EXPECT_EQ(decode_command(command_with(0, mode), out), DecodeError::kBadField) << int(mode);
+  for (std::uint8_t mode = 4; mode < 16; ++mode)
+    EXPECT_EQ(decode_command(command_with(0, mode), out), DecodeError::kBadField) << int(mode);
 }
 
 TEST(CanStatus, StatusAndRejectCountersRoundTrip) {
@@ -406,9 +412,16 @@ TEST(CanSnapshot, FdFramingPacksRobotRecordsInOneFrameAndEightHumansAFrame) {
     int humans, frames;
     std::vector<int> human_lengths;
   };
-  const Case cases[] = {{0, 2, {}},       {1, 3, {8}},           {2, 3, {16}},           {3, 3, {24}},
-                        {5, 3, {48}},     {7, 3, {64}},          {8, 3, {64}},           {9, 4, {64, 8}},
-                        {32, 6, {64, 64, 64, 64}}, {kMaxSnapshotHumans, 10, {64, 64, 64, 64, 64, 64, 64, 64}}};
+  const Case cases[] = {{0, 2, {}},
+                        {1, 3, {8}},
+                        {2, 3, {16}},
+                        {3, 3, {24}},
+                        {5, 3, {48}},
+                        {7, 3, {64}},
+                        {8, 3, {64}},
+                        {9, 4, {64, 8}},
+                        {32, 6, {64, 64, 64, 64}},
+                        {kMaxSnapshotHumans, 10, {64, 64, 64, 64, 64, 64, 64, 64}}};
   static Frame classic[kMaxSnapshotHumans + 4];
   for (const Case& cs : cases) {
     const Snapshot s = make_snapshot(cs.humans);
@@ -419,7 +432,8 @@ TEST(CanSnapshot, FdFramingPacksRobotRecordsInOneFrameAndEightHumansAFrame) {
     for (int k = 0; k < n; ++k) EXPECT_TRUE(frames[k].fd) << k;
     EXPECT_EQ(frames[0].id, frame_id(MessageType::kRobotMotion, 2));
     EXPECT_EQ(frames[0].len, 24);
-    for (int r = 0; r < 3; ++r) EXPECT_EQ(0, std::memcmp(frames[0].data + 8 * r, classic[r].data, 8)) << "robot record " << r;
+    for (int r = 0; r < 3; ++r)
+      EXPECT_EQ(0, std::memcmp(frames[0].data + 8 * r, classic[r].data, 8)) << "robot record " << r;
     int human = 0;
     for (std::size_t k = 0; k < cs.human_lengths.size(); ++k) {
       const Frame& h = frames[1 + k];
@@ -479,15 +493,15 @@ TEST(CanSnapshot, RefusesTooSmallBuffersAndBadCountsAndTheCrcSeesEveryRecord) {
 
 TEST(CanUnits, UnitsToQ16RoundsHalfUp) {
   EXPECT_EQ(units_to_q16(500, kPositionUnitsPerM).raw, 65536);
-  EXPECT_EQ(units_to_q16(1, kPositionUnitsPerM).raw, 131);     // 131.072
-  EXPECT_EQ(units_to_q16(-1, kPositionUnitsPerM).raw, -131);   // -131.072
-  EXPECT_EQ(units_to_q16(3, kPositionUnitsPerM).raw, 393);     // 393.216
-  EXPECT_EQ(units_to_q16(-32768, kPositionUnitsPerM).raw, -4294967);  // -4294967.296: -65.536 m
-  EXPECT_EQ(units_to_q16(32767, kPositionUnitsPerM).raw, 4294836);    // 4294836.224
-  EXPECT_EQ(units_to_q16(1, kVelocityUnitsPerMs).raw, 66);     // 65.536
+  EXPECT_EQ(units_to_q16(1, kPositionUnitsPerM).raw, 131);                // 131.072
+  EXPECT_EQ(units_to_q16(-1, kPositionUnitsPerM).raw, -131);              // -131.072
+  EXPECT_EQ(units_to_q16(3, kPositionUnitsPerM).raw, 393);                // 393.216
+  EXPECT_EQ(units_to_q16(-32768, kPositionUnitsPerM).raw, -4294967);      // -4294967.296: -65.536 m
+  EXPECT_EQ(units_to_q16(32767, kPositionUnitsPerM).raw, 4294836);        // 4294836.224
+  EXPECT_EQ(units_to_q16(1, kVelocityUnitsPerMs).raw, 66);                // 65.536
   EXPECT_EQ(units_to_q16(-2048, kHumanVelocityUnitsPerMs).raw, -671089);  // -671088.64
-  EXPECT_EQ(units_to_q16(1, kHeadingUnitsPerRad).raw, 7);      // 6.5536
-  EXPECT_EQ(units_to_q16(255, kHumanRadiusUnitsPerM).raw, 167117);  // 167116.8
+  EXPECT_EQ(units_to_q16(1, kHeadingUnitsPerRad).raw, 7);                 // 6.5536
+  EXPECT_EQ(units_to_q16(255, kHumanRadiusUnitsPerM).raw, 167117);        // 167116.8
   // Exact halves: up, also for negative values (-0.5 -> 0, -1.5 -> -1).
   EXPECT_EQ(units_to_q16(1, 131072).raw, 1);
   EXPECT_EQ(units_to_q16(-1, 131072).raw, 0);
@@ -762,13 +776,15 @@ std::vector<std::string> dbc_differences(const Dbc& dbc) {
   for (const MessageSpec& spec : kMessages) {
     const std::uint32_t id = frame_id(spec.type, 0);
     const std::string msg_name = spec.name;
-    const auto it = std::find_if(dbc.messages.begin(), dbc.messages.end(), [&](const DbcMessage& d) { return d.id == id; });
+    const auto it =
+        std::find_if(dbc.messages.begin(), dbc.messages.end(), [&](const DbcMessage& d) { return d.id == id; });
     if (!check(it != dbc.messages.end(), "no BO_ " + std::to_string(id) + " (" + msg_name + ")")) continue;
     const DbcMessage& msg = *it;
     check(msg.name == spec.name, "BO_ " + std::to_string(id) + " is " + msg.name + ", not " + msg_name);
     check(msg.dlc == spec.length, msg_name + ": DLC " + std::to_string(msg.dlc));
     check(msg.sender == sender_name(spec.sender), msg_name + ": sender " + msg.sender);
-    if (!check(msg.signals.size() == spec.signal_count, msg_name + ": " + std::to_string(msg.signals.size()) + " signals, the table has " +
+    if (!check(msg.signals.size() == spec.signal_count, msg_name + ": " + std::to_string(msg.signals.size()) +
+                                                            " signals, the table has " +
                                                             std::to_string(spec.signal_count))) {
       continue;
     }
@@ -785,18 +801,23 @@ std::vector<std::string> dbc_differences(const Dbc& dbc) {
       check(d.offset == "0", where + "offset " + d.offset);
       check(d.unit == s.unit, where + "unit \"" + d.unit + "\"");
       const std::int64_t raw_min = s.is_signed ? -(std::int64_t{1} << (s.length - 1)) : 0;
-      const std::int64_t raw_max = s.is_signed ? (std::int64_t{1} << (s.length - 1)) - 1 : (std::int64_t{1} << s.length) - 1;
-      check(physical(raw_min, s.factor) == physical(1, d.min.c_str()), where + "min " + d.min + " is not the raw minimum times the factor");
-      check(physical(raw_max, s.factor) == physical(1, d.max.c_str()), where + "max " + d.max + " is not the raw maximum times the factor");
+      const std::int64_t raw_max =
+          s.is_signed ? (std::int64_t{1} << (s.length - 1)) - 1 : (std::int64_t{1} << s.length) - 1;
+      check(physical(raw_min, s.factor) == physical(1, d.min.c_str()),
+            where + "min " + d.min + " is not the raw minimum times the factor");
+      check(physical(raw_max, s.factor) == physical(1, d.max.c_str()),
+            where + "max " + d.max + " is not the raw maximum times the factor");
       check(d.receivers == std::vector<std::string>{receiver_name(spec.sender)}, where + "receivers");
     }
     std::string comment = spec.comment;
     std::replace(comment.begin(), comment.end(), '"', '\'');  // DBC strings hold no double quote
     const auto c = dbc.message_comments.find(id);
-    check(c != dbc.message_comments.end() && c->second == comment, msg_name + ": CM_ BO_ must be the table's comment: " + comment);
+    check(c != dbc.message_comments.end() && c->second == comment,
+          msg_name + ": CM_ BO_ must be the table's comment: " + comment);
     const auto t = dbc.cycle_ms.find(id);
     if (spec.cycle_ms > 0) {
-      check(t != dbc.cycle_ms.end() && t->second == spec.cycle_ms, msg_name + ": GenMsgCycleTime must be " + std::to_string(spec.cycle_ms));
+      check(t != dbc.cycle_ms.end() && t->second == spec.cycle_ms,
+            msg_name + ": GenMsgCycleTime must be " + std::to_string(spec.cycle_ms));
     } else {
       check(t == dbc.cycle_ms.end(), msg_name + " is event-driven: no GenMsgCycleTime (default 0)");
     }
@@ -818,7 +839,8 @@ std::vector<std::string> dbc_differences(const Dbc& dbc) {
 }
 
 TEST(CanDbc, EveryMessageAndSignalEqualsTheTableAndNothingIsExtra) {
-  for (const std::string& d : dbc_differences(parse_dbc(read_text(DSARL_DBC_PATH)))) ADD_FAILURE() << DSARL_DBC_PATH << ": " << d;
+  for (const std::string& d : dbc_differences(parse_dbc(read_text(DSARL_DBC_PATH))))
+    ADD_FAILURE() << DSARL_DBC_PATH << ": " << d;
 }
 
 TEST(CanDbc, TheComparisonCatchesEachKindOfDrift) {
@@ -844,9 +866,10 @@ TEST(CanDbc, TheComparisonCatchesEachKindOfDrift) {
     std::string mutated = text;
     mutated.replace(at, m.from.size(), m.to);
     const std::vector<std::string> diff = dbc_differences(parse_dbc(mutated));
-    EXPECT_TRUE(std::any_of(diff.begin(), diff.end(), [&](const std::string& d) { return d.find(m.mention) != std::string::npos; }))
-        << "changing \"" << m.from << "\" should report \"" << m.mention << "\"; reported " << diff.size() << " differences"
-        << (diff.empty() ? std::string() : ", first: " + diff.front());
+    EXPECT_TRUE(std::any_of(diff.begin(), diff.end(),
+                            [&](const std::string& d) { return d.find(m.mention) != std::string::npos; }))
+        << "changing \"" << m.from << "\" should report \"" << m.mention << "\"; reported " << diff.size()
+        << " differences" << (diff.empty() ? std::string() : ", first: " + diff.front());
   }
 }
 
@@ -868,7 +891,9 @@ TEST(CanDbc, ValueTablesEqualTheEnumerations) {
   // decode_command accepts exactly the listed modes, decode_status the listed states.
   for (int mode = 0; mode < 16; ++mode) {
     VelocityCommand out{};
-    EXPECT_EQ(decode_command(command_with(0, static_cast<std::uint8_t>(mode)), out) == DecodeError::kOk, modes.count(mode) == 1) << mode;
+    EXPECT_EQ(decode_command(command_with(0, static_cast<std::uint8_t>(mode)), out) == DecodeError::kOk,
+              modes.count(mode) == 1)
+        << mode;
   }
   for (int state = 0; state < 256; ++state) {
     Frame f = encode_status(0, FirmwareStatus{});
@@ -880,9 +905,10 @@ TEST(CanDbc, ValueTablesEqualTheEnumerations) {
 
 TEST(CanDbc, TheParserRefusesWhatItDoesNotKnow) {
   // The drift test is only as good as its parser: a mangled line is an error.
-  const Dbc bad = parse_dbc("BO_ 16 Reset: 8 Plant\n SG_ ResetMagic : 0|32@1+ (1,0) [0|4294967295] \"\" Firmware\n"
-                            " SG_ Broken : 0|32@1+ (1;0) [0|1] \"\" Firmware\nFOO_ 1 2\n"
-                            "BO_ 32 VelocityCommand: 8 Firmware extra\nVAL_ 32 CmdMode 0 \"policy\"\n");
+  const Dbc bad = parse_dbc(
+      "BO_ 16 Reset: 8 Plant\n SG_ ResetMagic : 0|32@1+ (1,0) [0|4294967295] \"\" Firmware\n"
+      " SG_ Broken : 0|32@1+ (1;0) [0|1] \"\" Firmware\nFOO_ 1 2\n"
+      "BO_ 32 VelocityCommand: 8 Firmware extra\nVAL_ 32 CmdMode 0 \"policy\"\n");
   EXPECT_EQ(bad.errors.size(), 4u);
   for (const std::string& e : bad.errors) EXPECT_NE(e.find("line "), std::string::npos) << e;
   ASSERT_EQ(bad.messages.size(), 1u);
@@ -901,7 +927,8 @@ std::vector<DocExample> doc_examples() {
   std::vector<DocExample> ex;
   ex.push_back({"Reset, node 1", encode_reset(1)});
   ex.push_back({"Reset, node 0", encode_reset(0)});
-  ex.push_back({"VelocityCommand, node 1", encode_command(1, VelocityCommand{250, -100, 17, 5, 3, CommandMode::kPolicy})});
+  ex.push_back(
+      {"VelocityCommand, node 1", encode_command(1, VelocityCommand{250, -100, 17, 5, 3, CommandMode::kPolicy})});
   const Snapshot s = test::protocol_example_snapshot();
   Frame frames[8];
   const int n = encode_snapshot(1, s, false, frames, 8);

@@ -17,10 +17,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "dsarl/runtime/can_protocol.hpp"
-#include "dsarl/sim/candump_log.hpp"
-#include "dsarl/tools/decode.hpp"
 #include "can_examples.hpp"
+#include "dsarl/bus/candump_log.hpp"
+#include "dsarl/evaluation/decode.hpp"
+#include "dsarl/runtime/can/can_protocol.hpp"
 
 namespace {
 
@@ -57,10 +57,12 @@ TEST(CandumpFormat, LinesAreWhatCandumpDashLWrites) {
   EXPECT_EQ(format_candump_line(0.25, "vcan0", frame(0x021, {0xFA, 0x00, 0x9C, 0xFF, 0x11, 0x05, 0x03, 0x5A})),
             "(0000000000.250000) vcan0 021#FA009CFF1105035A");
   EXPECT_EQ(format_candump_line(1436509052.249713, "can0", frame(0x7FF, {})), "(1436509052.249713) can0 7FF#");
-  EXPECT_EQ(format_candump_line(0, "can0", frame(0x12345678 | can::kEffFlag, {0xab})), "(0000000000.000000) can0 12345678#AB");
+  EXPECT_EQ(format_candump_line(0, "can0", frame(0x12345678 | can::kEffFlag, {0xab})),
+            "(0000000000.000000) can0 12345678#AB");
   EXPECT_EQ(format_candump_line(2.5, "can1", frame(0x101, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, true)),
             "(0000000002.500000) can1 101##00102030405060708090A0B0C");
-  EXPECT_EQ(format_candump_line(3, "can0", frame(can::kErrFlag | can::kErrBusOff | can::kErrCrtl, {0, 0x10, 0, 0, 0, 0, 0, 0})),
+  EXPECT_EQ(format_candump_line(3, "can0",
+                                frame(can::kErrFlag | can::kErrBusOff | can::kErrCrtl, {0, 0x10, 0, 0, 0, 0, 0, 0})),
             "(0000000003.000000) can0 20000044#0010000000000000");
   EXPECT_EQ(format_candump_frame(frame(0x123 | can::kRtrFlag, {})), "123#R");
   Frame rtr = frame(0x123 | can::kRtrFlag, {});
@@ -92,8 +94,10 @@ TEST(CandumpFormat, TimesRoundToTheMicrosecondAndBadInputThrows) {
 TEST(CandumpParse, EveryKindOfFrameRoundTrips) {
   std::mt19937 rng(7);
   std::vector<Frame> frames;
-  for (int len = 0; len <= 8; ++len) frames.push_back(frame(static_cast<std::uint32_t>(rng() & 0x7FF), std::vector<std::uint8_t>(len, 0)));
-  for (int len : {0, 1, 7, 8, 12, 16, 20, 24, 32, 48, 64}) frames.push_back(frame(0x130 + static_cast<std::uint32_t>(len % 16), std::vector<std::uint8_t>(len, 0), true));
+  for (int len = 0; len <= 8; ++len)
+    frames.push_back(frame(static_cast<std::uint32_t>(rng() & 0x7FF), std::vector<std::uint8_t>(len, 0)));
+  for (int len : {0, 1, 7, 8, 12, 16, 20, 24, 32, 48, 64})
+    frames.push_back(frame(0x130 + static_cast<std::uint32_t>(len % 16), std::vector<std::uint8_t>(len, 0), true));
   frames.push_back(frame(0x1FFFFFFF | can::kEffFlag, {1, 2, 3}));
   frames.push_back(frame(0x00000000 | can::kEffFlag, {}));
   frames.push_back(frame(can::kErrFlag | 0x80, {0, 0, 0, 0, 0, 0, 0, 0}));
@@ -313,7 +317,8 @@ for m in can.LogReader(sys.argv[1]):
 // can-utils' own reader: log2asc converts our log to Vector ASC.
 TEST(CandumpCanUtils, Log2ascReadsEveryLine) {
   constexpr const char* kLog2asc = "/usr/bin/log2asc";
-  if (!std::filesystem::exists(kLog2asc)) GTEST_SKIP() << kLog2asc << " missing (apt-get install can-utils; .ci/deps.sh installs it)";
+  if (!std::filesystem::exists(kLog2asc))
+    GTEST_SKIP() << kLog2asc << " missing (apt-get install can-utils; .ci/deps.sh installs it)";
   const std::vector<Frame> frames = mixed_frames();
   const std::string path = write_log("log2asc.log", frames);
   int code = -1;
@@ -337,7 +342,8 @@ TEST(CandumpCanUtils, Log2ascReadsEveryLine) {
   EXPECT_EQ(classic, static_cast<int>(frames.size()) - want_fd - want_err) << out;
   EXPECT_EQ(extended, 1) << out;
   EXPECT_NE(out.find("Rx   d 8 00 00 FB FF 00 F8 7F 1E"), std::string::npos)
-      << "bytes of the first HumanTrack record:\n" << out;
+      << "bytes of the first HumanTrack record:\n"
+      << out;
 }
 
 // ------------------------------------------------------------- decoding --
@@ -356,13 +362,15 @@ TEST(CanDecode, PhysicalValuesAreExactDecimals) {
   EXPECT_THROW(physical_value(1, ""), std::invalid_argument);
   EXPECT_THROW(physical_value(1, "0.0.1"), std::invalid_argument);
   for (const can::MessageSpec& m : can::kMessages) {
-    for (int i = 0; i < m.signal_count; ++i) EXPECT_NO_THROW(physical_value(1, m.signals[i].factor)) << m.signals[i].name;
+    for (int i = 0; i < m.signal_count; ++i)
+      EXPECT_NO_THROW(physical_value(1, m.signals[i].factor)) << m.signals[i].name;
   }
 }
 
 std::vector<CandumpRecord> records_of(const std::vector<Frame>& frames) {
   std::vector<CandumpRecord> r;
-  for (std::size_t k = 0; k < frames.size(); ++k) r.push_back({static_cast<std::int64_t>(k) * 1000, "vcan0", frames[k]});
+  for (std::size_t k = 0; k < frames.size(); ++k)
+    r.push_back({static_cast<std::int64_t>(k) * 1000, "vcan0", frames[k]});
   return r;
 }
 
@@ -390,9 +398,11 @@ TEST(CanDecode, PrintsSignalsWithUnitsChecksCrcsAndSnapshots) {
   const dsarl::tools::DecodeSummary sum = dsarl::tools::decode_records(records_of(frames), out);
   const std::string text = out.str();
   for (const char* expected : {
-           "0.000000 vcan0 101 RobotMotion node 1: RobotPx=0.000 m RobotPy=-4.000 m RobotVx=0.000 m/s RobotVy=0.000 m/s\n",
+           "0.000000 vcan0 101 RobotMotion node 1: RobotPx=0.000 m RobotPy=-4.000 m RobotVx=0.000 m/s RobotVy=0.000 "
+           "m/s\n",
            "RobotGoal node 1: GoalX=0.000 m GoalY=4.000 m RobotTheta=1.5708 rad\n",
-           "HumanTrack node 1: HumanPx=1.500 m HumanPy=0.000 m HumanVx=-0.500 m/s HumanVy=0.000 m/s HumanRadius=0.30 m\n",
+           "HumanTrack node 1: HumanPx=1.500 m HumanPy=0.000 m HumanVx=-0.500 m/s HumanVy=0.000 m/s HumanRadius=0.30 "
+           "m\n",
            "SnapshotCommit node 1: SnapSequence=1 SnapHumanCount=2 SnapFlags=0x00 SnapTimestamp=250 ms",
            "; snapshot of 3 robot + 2 human records, crc ok\n",
            "RobotMotion node 1 (FD): robot records\n    [0] RobotMotion: RobotPx=0.000 m",
@@ -400,7 +410,8 @@ TEST(CanDecode, PrintsSignalsWithUnitsChecksCrcsAndSnapshots) {
            "HumanTrack node 1 (FD): 2 record slots\n    [0] HumanPx=1.500 m",
            "SnapshotCommit node 2: ",
            "crc BAD (the records give 0x",
-           "VelocityCommand node 1: CmdVx=0.250 m/s CmdVy=-0.100 m/s CmdAction=17 CmdSequenceEcho=5 CmdCounter=3 CmdMode=0 (policy) CmdCrc=0x",
+           "VelocityCommand node 1: CmdVx=0.250 m/s CmdVy=-0.100 m/s CmdAction=17 CmdSequenceEcho=5 CmdCounter=3 "
+           "CmdMode=0 (policy) CmdCrc=0x",
            "; crc ok\n",
            "; crc BAD (expected 0x",
            "Reset node 1: ResetMagic=0x21545352 ResetCrc=0x",
@@ -428,14 +439,16 @@ TEST(CanDecode, SnapshotsWithMissingOrExtraRecordsAreIncomplete) {
   Frame buf[8];
   const int n = can::encode_snapshot(0, can::test::protocol_example_snapshot(), false, buf, 8);
   std::vector<Frame> frames(buf, buf + n);
-  frames.erase(frames.begin() + 3);  // a lost HumanTrack frame
+  frames.erase(frames.begin() + 3);           // a lost HumanTrack frame
   frames.insert(frames.end(), buf, buf + 2);  // a snapshot started again, never committed...
   frames.insert(frames.end(), buf, buf + n);  // ...then a whole one
   std::ostringstream out;
   const auto sum = dsarl::tools::decode_records(records_of(frames), out);
   const std::string text = out.str();
-  EXPECT_NE(text.find("snapshot INCOMPLETE: 3 robot records, 1 human records for a count of 2"), std::string::npos) << text;
-  EXPECT_NE(text.find("RobotMotion node 0: RobotPx=0.000 m RobotPy=-4.000 m RobotVx=0.000 m/s RobotVy=0.000 m/s; the previous snapshot had no commit"),
+  EXPECT_NE(text.find("snapshot INCOMPLETE: 3 robot records, 1 human records for a count of 2"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("RobotMotion node 0: RobotPx=0.000 m RobotPy=-4.000 m RobotVx=0.000 m/s RobotVy=0.000 m/s; the "
+                      "previous snapshot had no commit"),
             std::string::npos)
       << text;
   EXPECT_NE(text.find("snapshot of 3 robot + 2 human records, crc ok"), std::string::npos) << text;
@@ -444,23 +457,28 @@ TEST(CanDecode, SnapshotsWithMissingOrExtraRecordsAreIncomplete) {
 
 TEST(CanDecode, StatusAndCountersAreNamedAndDecimal) {
   const std::vector<Frame> frames = {
-      can::encode_status(4, can::FirmwareStatus{can::FirmwareState::kSafeStop, can::kFaultBusOff | can::kFaultTxFailure, 123, 2, 300, 9}),
+      can::encode_status(4, can::FirmwareStatus{can::FirmwareState::kSafeStop, can::kFaultBusOff | can::kFaultTxFailure,
+                                                123, 2, 300, 9}),
       can::encode_reject_counters(4, can::RejectCounters{1, 2, 3, 4, 5, 6, 7, 200}),
   };
   std::ostringstream out;
   dsarl::tools::decode_records(records_of(frames), out);
-  EXPECT_NE(out.str().find("FirmwareStatus node 4: FwState=3 (safe_stop) FwFaults=0x09 (bus-off, tx-failure) FwDecisionTime=1230 us "
-                           "FwDeadlineMisses=2 FwRejectedSnapshots=300 FwCounter=9\n"),
-            std::string::npos)
+  EXPECT_NE(
+      out.str().find(
+          "FirmwareStatus node 4: FwState=3 (safe_stop) FwFaults=0x09 (bus-off, tx-failure) FwDecisionTime=1230 us "
+          "FwDeadlineMisses=2 FwRejectedSnapshots=300 FwCounter=9\n"),
+      std::string::npos)
       << out.str();
-  EXPECT_NE(out.str().find("RejectCounters node 4: RejCrc=1 RejSequence=2 RejIncomplete=3 RejStale=4 RejRange=5 RejMalformed=6 "
-                           "RejOverrun=7 RejTruncatedTracks=200\n"),
+  EXPECT_NE(out.str().find(
+                "RejectCounters node 4: RejCrc=1 RejSequence=2 RejIncomplete=3 RejStale=4 RejRange=5 RejMalformed=6 "
+                "RejOverrun=7 RejTruncatedTracks=200\n"),
             std::string::npos)
       << out.str();
 }
 
 TEST(CanDecode, NodeFilterKeepsThatNodeAndErrorFrames) {
-  std::vector<Frame> frames = {can::encode_reset(1), can::encode_reset(2), frame(can::kErrFlag | 0x80, {0, 0, 0, 0, 0, 0, 0, 0}),
+  std::vector<Frame> frames = {can::encode_reset(1), can::encode_reset(2),
+                               frame(can::kErrFlag | 0x80, {0, 0, 0, 0, 0, 0, 0, 0}),
                                frame(0x1234 | can::kEffFlag, {})};
   std::ostringstream out;
   dsarl::tools::DecodeOptions o;

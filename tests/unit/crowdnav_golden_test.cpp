@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/episode.hpp"
+#include "dsarl/world/episode.hpp"
 
 namespace dsarl::sim {
 namespace {
@@ -58,8 +58,8 @@ void expect_same_as_crowdnav(const std::string& file, bool visible, RewardKind r
                       e.danger_steps == std::stoi(r.at("too_close_steps"));
     if (!same) ++differing;
     EXPECT_TRUE(same) << file << " case " << index << ": ours " << to_string(e.outcome) << " at " << e.time << " s, "
-                      << e.steps << " steps, " << e.danger_steps << " in danger; CrowdNav " << r.at("outcome")
-                      << " at " << r.at("time") << " s, " << r.at("steps") << " steps, " << r.at("too_close_steps");
+                      << e.steps << " steps, " << e.danger_steps << " in danger; CrowdNav " << r.at("outcome") << " at "
+                      << r.at("time") << " s, " << r.at("steps") << " steps, " << r.at("too_close_steps");
     // Rewards agree to rounding (numpy's norm and ours differ in the last bit).
     EXPECT_NEAR(e.reward, std::stod(r.at("reward")), 1e-12) << file << " case " << index;
     // On a collision CrowdNav's dmin leaves out the colliding human; ours
@@ -71,8 +71,12 @@ void expect_same_as_crowdnav(const std::string& file, bool visible, RewardKind r
   EXPECT_EQ(differing, 0) << file;
 }
 
-TEST(CrowdNavGolden, OrcaInvisibleCaseByCase) { expect_same_as_crowdnav("orca_invisible.csv", false, RewardKind::kCrowdNav); }
-TEST(CrowdNavGolden, OrcaVisibleCaseByCase) { expect_same_as_crowdnav("orca_visible.csv", true, RewardKind::kCrowdNav); }
+TEST(CrowdNavGolden, OrcaInvisibleCaseByCase) {
+  expect_same_as_crowdnav("orca_invisible.csv", false, RewardKind::kCrowdNav);
+}
+TEST(CrowdNavGolden, OrcaVisibleCaseByCase) {
+  expect_same_as_crowdnav("orca_visible.csv", true, RewardKind::kCrowdNav);
+}
 TEST(CrowdNavGolden, OrcaInvisiblePaperRewardCaseByCase) {
   expect_same_as_crowdnav("orca_invisible_paperreward.csv", false, RewardKind::kPaper);
 }

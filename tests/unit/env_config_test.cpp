@@ -1,10 +1,10 @@
 // World config files: every bad key or value is an error naming the key.
-#include "dsarl/tools/env_config.hpp"
+#include "dsarl/model/env_config.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-namespace dsarl::tools {
+namespace dsarl::model {
 namespace {
 
 using nlohmann::json;
@@ -29,7 +29,10 @@ TEST(EnvConfig, DefaultsAreCrowdNavs) {
 }
 
 TEST(EnvConfig, ReadsEveryKeyAndRoundTrips) {
-  const json j = {{"time_limit", 30.0}, {"human_num", 7}, {"robot_visible", true}, {"test_scenario", "square_crossing"},
+  const json j = {{"time_limit", 30.0},
+                  {"human_num", 7},
+                  {"robot_visible", true},
+                  {"test_scenario", "square_crossing"},
                   {"reward", {{"kind", "paper"}, {"discomfort_dist", 0.25}}}};
   const sim::WorldConfig c = world_config_from_json(j);
   EXPECT_EQ(c.time_limit, 30.0);
@@ -70,4 +73,4 @@ TEST(EnvConfig, MissingAndMalformedFiles) {
 }
 
 }  // namespace
-}  // namespace dsarl::tools
+}  // namespace dsarl::model

@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/runtime/action_space.hpp"
-#include "dsarl/runtime/features.hpp"
+#include "dsarl/runtime/lookahead/action_space.hpp"
+#include "dsarl/runtime/lookahead/features.hpp"
 
 namespace dsarl {
 namespace {
@@ -49,19 +49,19 @@ TEST(Features, RotatePutsTheGoalOnTheXAxis) {
   HumanFeatureState<double> h{2, 3, -1, 0, 0.4};
   double out[kJointDim];
   rotate(r, h, out);
-  EXPECT_NEAR(out[0], 4.0, 1e-12);    // dg
-  EXPECT_EQ(out[1], 1.0);             // v_pref
-  EXPECT_EQ(out[2], 0.0);             // theta: holonomic
-  EXPECT_EQ(out[3], 0.3);             // radius
-  EXPECT_NEAR(out[4], 0.0, 1e-12);    // robot velocity (0.5, 0) rotated by -pi/2 -> (0, -0.5)
+  EXPECT_NEAR(out[0], 4.0, 1e-12);  // dg
+  EXPECT_EQ(out[1], 1.0);           // v_pref
+  EXPECT_EQ(out[2], 0.0);           // theta: holonomic
+  EXPECT_EQ(out[3], 0.3);           // radius
+  EXPECT_NEAR(out[4], 0.0, 1e-12);  // robot velocity (0.5, 0) rotated by -pi/2 -> (0, -0.5)
   EXPECT_NEAR(out[5], -0.5, 1e-12);
-  EXPECT_NEAR(out[6], 2.0, 1e-12);    // human relative position (1, 2) -> (2, -1)
+  EXPECT_NEAR(out[6], 2.0, 1e-12);  // human relative position (1, 2) -> (2, -1)
   EXPECT_NEAR(out[7], -1.0, 1e-12);
-  EXPECT_NEAR(out[8], 0.0, 1e-12);    // human velocity (-1, 0) -> (0, 1)
+  EXPECT_NEAR(out[8], 0.0, 1e-12);  // human velocity (-1, 0) -> (0, 1)
   EXPECT_NEAR(out[9], 1.0, 1e-12);
-  EXPECT_EQ(out[10], 0.4);            // radius1
+  EXPECT_EQ(out[10], 0.4);                      // radius1
   EXPECT_NEAR(out[11], std::sqrt(5.0), 1e-12);  // da: centre distance
-  EXPECT_NEAR(out[12], 0.7, 1e-12);   // radius sum
+  EXPECT_NEAR(out[12], 0.7, 1e-12);             // radius sum
 }
 
 TEST(Features, LocalMapCellsAndVelocities) {
@@ -116,7 +116,7 @@ TEST(Features, LocalMapOfAHumanStandingStillIsInTheWorldFrame) {
 
 // `dsarl compare --engines float32 --first 116 --cases 1` reports a value
 // error of 0.0515 at t = 7.25 s with the shipped DSARL (0.0205 with the model
-// shipped before it, weights/dsarl_invisible_full_schedule.json: in the
+// shipped before it, weights/experiments/dsarl_invisible_full_schedule.json: in the
 // invisible setting the humans' paths do not depend on the robot). The cause is the
 // board's Q16.16 frames, not float32 arithmetic: human 1 sits 1.7e-5 m (about
 // one Q16 step) inside the outer edge of human 2's local map, and rounding the
@@ -156,7 +156,7 @@ TEST(Features, TheFloat32KernelsLargestErrorIsAMapEdgeWithinOneQ16Step) {
   const HumanFeatureState<float> q[2] = {ahead(h1, q16_float), ahead(h2, q16_float)};
   std::vector<float> mq(spec.size());
   local_map(q, 2, 1, spec, mq.data());
-  EXPECT_EQ(mq[3 * cell], 0.0f);  // the Q16.16 frame moves it out of the map
+  EXPECT_EQ(mq[3 * cell], 0.0f);                                      // the Q16.16 frame moves it out of the map
   for (int k = 0; k < spec.size(); ++k) EXPECT_EQ(mq[k], 0.0f) << k;  // the two-human map is empty
 }
 

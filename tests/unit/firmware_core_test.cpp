@@ -4,7 +4,7 @@
 
 #include <vector>
 
-#include "dsarl/runtime/firmware_core.hpp"
+#include "dsarl/runtime/firmware/firmware_core.hpp"
 
 namespace {
 
@@ -43,9 +43,9 @@ constexpr std::uint8_t kNode = 3;
 
 can::Snapshot snapshot(std::uint16_t seq, std::uint16_t ts_ms, int humans = 3) {
   can::Snapshot s{};
-  s.motion = {0, -2000, 100, 200};   // (0, -4) m
-  s.goal = {0, 2000, 15708};         // (0, 4) m, heading pi/2
-  s.params = {300, 1000};            // 0.3 m, 1 m/s
+  s.motion = {0, -2000, 100, 200};  // (0, -4) m
+  s.goal = {0, 2000, 15708};        // (0, 4) m, heading pi/2
+  s.params = {300, 1000};           // 0.3 m, 1 m/s
   s.human_count = humans;
   for (int i = 0; i < humans; ++i) {
     s.humans[i] = {static_cast<std::int16_t>(100 * (i + 1)), static_cast<std::int16_t>(-50 * i), 40, -40, 30};
@@ -145,7 +145,8 @@ TEST(FirmwareCore, AnswersAValidSnapshotWithOneCrcProtectedCommand) {
 
 TEST(FirmwareCore, CommandCounterRollsOverAtFifteen) {
   Harness h;
-  for (int k = 0; k < 20; ++k) h.run_period(frames_of(snapshot(static_cast<std::uint16_t>(k + 1), static_cast<std::uint16_t>(250 * k))), 250u * k);
+  for (int k = 0; k < 20; ++k)
+    h.run_period(frames_of(snapshot(static_cast<std::uint16_t>(k + 1), static_cast<std::uint16_t>(250 * k))), 250u * k);
   ASSERT_EQ(h.commands.size(), 20u);
   for (int k = 0; k < 20; ++k) EXPECT_EQ(h.commands[k].counter, k % 15);
 }
@@ -401,7 +402,8 @@ TEST(FirmwareCore, TooManyTracksKeepsTheNearestInSnapshotOrder) {
   // Expected: sort by distance, take 32, restore snapshot order.
   std::vector<int> idx(40);
   for (int i = 0; i < 40; ++i) idx[i] = i;
-  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return std::abs(s.humans[a].px) < std::abs(s.humans[b].px); });
+  std::stable_sort(idx.begin(), idx.end(),
+                   [&](int a, int b) { return std::abs(s.humans[a].px) < std::abs(s.humans[b].px); });
   idx.resize(32);
   std::sort(idx.begin(), idx.end());
   ASSERT_EQ(kept_px.size(), idx.size());
@@ -437,7 +439,7 @@ TEST(FirmwareCore, EveryRejectionIsCountedInTheStatusFrame) {
   h.run_period(a, 250);  // crc
   auto b = next(500);
   b.erase(b.begin() + 3);
-  h.run_period(b, 500);  // incomplete
+  h.run_period(b, 500);                            // incomplete
   h.run_period(frames_of(snapshot(1, 750)), 750);  // sequence
   auto c = next(1000);
   c[1].len = 7;

@@ -1,7 +1,7 @@
 // Q16.16 fixed point (runtime/fixed_q16.hpp): exact rounding and saturation of
 // the arithmetic, accuracy of the math functions against <cmath>, and the
 // feature and step-rule templates instantiated with Q16 against double.
-#include "dsarl/runtime/fixed_q16.hpp"
+#include "dsarl/runtime/numeric/fixed_q16.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,9 +13,9 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/runtime/action_space.hpp"
-#include "dsarl/runtime/features.hpp"
-#include "dsarl/runtime/step_rules.hpp"
+#include "dsarl/runtime/lookahead/action_space.hpp"
+#include "dsarl/runtime/lookahead/features.hpp"
+#include "dsarl/runtime/lookahead/step_rules.hpp"
 
 namespace dsarl {
 namespace {
@@ -33,8 +33,8 @@ Q16 quantize(double v) { return Q16::from_double(v); }
 
 // The edge and tie values every exact-arithmetic test goes through.
 std::vector<std::int32_t> edge_raws() {
-  return {0, 1, -1, 2, -2, 3, -3, 32767, 32768, -32768, 65535, 65536, -65536, 98304, -98304,
-          kMax, kMax - 1, kMin, kMin + 1, 1 << 30, -(1 << 30), 46341 << 8, -(46341 << 8)};
+  return {0,      1,     -1,     2,    -2,       3,    -3,       32767,   32768,      -32768,     65535,        65536,
+          -65536, 98304, -98304, kMax, kMax - 1, kMin, kMin + 1, 1 << 30, -(1 << 30), 46341 << 8, -(46341 << 8)};
 }
 
 // An independent reference for the rounding rule: long double holds the
@@ -69,8 +69,8 @@ TEST(FixedQ16, ConstructionFromIntSaturates) {
 TEST(FixedQ16, FromDoubleRoundsHalfTowardPlusInfinityAndSaturates) {
   static_assert(Q16(0.5).raw == 32768, "constexpr");
   static_assert(Q16::from_double(-0.01).raw == -655, "-655.36 rounds to -655");
-  EXPECT_EQ(quantize(0.5 * kRaw).raw, 1);     // tie -> up
-  EXPECT_EQ(quantize(-0.5 * kRaw).raw, 0);    // tie -> up, not away from zero
+  EXPECT_EQ(quantize(0.5 * kRaw).raw, 1);   // tie -> up
+  EXPECT_EQ(quantize(-0.5 * kRaw).raw, 0);  // tie -> up, not away from zero
   EXPECT_EQ(quantize(1.5 * kRaw).raw, 2);
   EXPECT_EQ(quantize(-1.5 * kRaw).raw, -1);
   EXPECT_EQ(quantize(-2.5 * kRaw).raw, -2);
@@ -84,12 +84,12 @@ TEST(FixedQ16, FromDoubleRoundsHalfTowardPlusInfinityAndSaturates) {
   EXPECT_EQ(quantize(-std::numeric_limits<double>::infinity()).raw, kMin);
   EXPECT_EQ(quantize(1e300).raw, kMax);
   EXPECT_EQ(quantize(-1e300).raw, kMin);
-  EXPECT_EQ(quantize(32768.0 - 0.5 * kRaw).raw, kMax);        // rounds to 2^31: saturates
-  EXPECT_EQ(quantize(32768.0 - 0.50001 * kRaw).raw, kMax);    // rounds to 2^31 - 1
+  EXPECT_EQ(quantize(32768.0 - 0.5 * kRaw).raw, kMax);      // rounds to 2^31: saturates
+  EXPECT_EQ(quantize(32768.0 - 0.50001 * kRaw).raw, kMax);  // rounds to 2^31 - 1
   EXPECT_EQ(quantize(32768.0 - 0.6 * kRaw).raw, kMax);
   EXPECT_EQ(quantize(32768.0 - 1.6 * kRaw).raw, kMax - 1);
-  EXPECT_EQ(quantize(-32768.0 - 0.5 * kRaw).raw, kMin);       // tie up to -2^31
-  EXPECT_EQ(quantize(-32768.0 - 0.75 * kRaw).raw, kMin);      // below: saturates
+  EXPECT_EQ(quantize(-32768.0 - 0.5 * kRaw).raw, kMin);   // tie up to -2^31
+  EXPECT_EQ(quantize(-32768.0 - 0.75 * kRaw).raw, kMin);  // below: saturates
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<std::int32_t> any(kMin, kMax);
   for (int k = 0; k < 100000; ++k) {
@@ -191,18 +191,18 @@ void expect_quotient(std::int32_t a, std::int32_t b) {
 
 TEST(FixedQ16, DivideRoundsTiesTowardPlusInfinityAndSaturates) {
   if (!long_double_is_exact()) GTEST_SKIP() << "needs a 64-bit long double mantissa for the reference";
-  EXPECT_EQ((Q16(1) / Q16(3)).raw, 21845);    // 21845.33
-  EXPECT_EQ((Q16(2) / Q16(3)).raw, 43691);    // 43690.67
+  EXPECT_EQ((Q16(1) / Q16(3)).raw, 21845);  // 21845.33
+  EXPECT_EQ((Q16(2) / Q16(3)).raw, 43691);  // 43690.67
   EXPECT_EQ((Q16(-1) / Q16(3)).raw, -21845);
   EXPECT_EQ((Q16(-2) / Q16(3)).raw, -43691);
   EXPECT_EQ((Q16(2) / Q16(-3)).raw, -43691);
   EXPECT_EQ((Q16(-2) / Q16(-3)).raw, 43691);
-  EXPECT_EQ((raw(1) / Q16(2)).raw, 1);        // 0.5 -> 1
-  EXPECT_EQ((raw(-1) / Q16(2)).raw, 0);       // -0.5 -> 0
+  EXPECT_EQ((raw(1) / Q16(2)).raw, 1);   // 0.5 -> 1
+  EXPECT_EQ((raw(-1) / Q16(2)).raw, 0);  // -0.5 -> 0
   EXPECT_EQ((raw(1) / Q16(-2)).raw, 0);
   EXPECT_EQ((raw(-1) / Q16(-2)).raw, 1);
-  EXPECT_EQ((raw(3) / Q16(-2)).raw, -1);      // -1.5 -> -1
-  EXPECT_EQ((raw(-5) / Q16(2)).raw, -2);      // -2.5 -> -2
+  EXPECT_EQ((raw(3) / Q16(-2)).raw, -1);  // -1.5 -> -1
+  EXPECT_EQ((raw(-5) / Q16(2)).raw, -2);  // -2.5 -> -2
   EXPECT_EQ((Q16(5) / Q16(0)).raw, kMax);
   EXPECT_EQ((raw(1) / Q16(0)).raw, kMax);
   EXPECT_EQ((Q16(-5) / Q16(0)).raw, kMin);
@@ -340,8 +340,10 @@ TEST(FixedQ16, SinCosWithinBound) {
   EXPECT_EQ(sin(Q16(0)).raw, 0);
   EXPECT_EQ(cos(Q16(0)).raw, 65536);
   const std::vector<std::int32_t> in = angle_inputs();
-  const double sin_err = worst_raw_error(in, [](Q16 x) { return sin(x); }, [](double x) { return std::sin(x); });
-  const double cos_err = worst_raw_error(in, [](Q16 x) { return cos(x); }, [](double x) { return std::cos(x); });
+  const double sin_err = worst_raw_error(
+      in, [](Q16 x) { return sin(x); }, [](double x) { return std::sin(x); });
+  const double cos_err = worst_raw_error(
+      in, [](Q16 x) { return cos(x); }, [](double x) { return std::cos(x); });
   // 0.5 is the rounding of the result alone; the CORDIC adds < 0.02.
   EXPECT_LE(sin_err, 0.52) << "raw units";
   EXPECT_LE(cos_err, 0.52) << "raw units";
@@ -353,8 +355,8 @@ TEST(FixedQ16, Atan2WithinBoundAndInRange) {
   static_assert(atan2(Q16(1), Q16(1)).raw == 51472, "constexpr: pi/4 = 51471.85 raw");
   EXPECT_EQ(atan2(Q16(0), Q16(0)).raw, 0);
   EXPECT_EQ(atan2(Q16(0), Q16(3)).raw, 0);
-  EXPECT_EQ(atan2(Q16(0), Q16(-3)).raw, 205887);   // pi, not -pi
-  EXPECT_EQ(atan2(Q16(2), Q16(0)).raw, 102944);    // pi/2 = 102943.7
+  EXPECT_EQ(atan2(Q16(0), Q16(-3)).raw, 205887);  // pi, not -pi
+  EXPECT_EQ(atan2(Q16(2), Q16(0)).raw, 102944);   // pi/2 = 102943.7
   EXPECT_EQ(atan2(Q16(-2), Q16(0)).raw, -102944);
   EXPECT_EQ(atan2(raw(kMin), raw(kMin)).raw, -154416);  // -3 pi / 4 = -154415.56
   struct Pair {
@@ -470,8 +472,15 @@ TEST(FeaturesQ16, RotateAgreesWithDouble) {
     double vx, vy, hvx, hvy;
     rng.velocity(vx, vy);
     rng.velocity(hvx, hvy);
-    const double r[9] = {q(rng.uniform(-10, 10)), q(rng.uniform(-10, 10)), q(vx), q(vy), q(0.3),
-                         q(rng.uniform(-10, 10)), q(rng.uniform(-10, 10)), q(1.0), q(rng.uniform(-kPi, kPi))};
+    const double r[9] = {q(rng.uniform(-10, 10)),
+                         q(rng.uniform(-10, 10)),
+                         q(vx),
+                         q(vy),
+                         q(0.3),
+                         q(rng.uniform(-10, 10)),
+                         q(rng.uniform(-10, 10)),
+                         q(1.0),
+                         q(rng.uniform(-kPi, kPi))};
     const double h[5] = {q(rng.uniform(-10, 10)), q(rng.uniform(-10, 10)), q(hvx), q(hvy), q(0.3)};
     const bool unicycle = n % 2 == 1;
     const RobotFeatureState<double> rd{r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]};
@@ -610,11 +619,13 @@ TEST(FeaturesQ16, LocalMapAgreesWithDouble) {
 // a human standing still has no heading in either (features.hpp).
 TEST(FeaturesQ16, LocalMapOfAStoppedHumanIsTheFloatPolicysFromItsFrames) {
   const double residue_vx = -3.2595968946225184e-07, residue_vy = -9.8894751943134906e-08;
-  const std::vector<HumanFeatureState<double>> hd = {{-3.85968692867077, -0.79301743282226733, residue_vx, residue_vy, 0.3},
-                                                     {-2.2141274970940867, 0.2, 0.0, 0.5, 0.3},
-                                                     {-3.0, -1.6, 0.4, 0.1, 0.3}};
+  const std::vector<HumanFeatureState<double>> hd = {
+      {-3.85968692867077, -0.79301743282226733, residue_vx, residue_vy, 0.3},
+      {-2.2141274970940867, 0.2, 0.0, 0.5, 0.3},
+      {-3.0, -1.6, 0.4, 0.1, 0.3}};
   std::vector<HumanFeatureState<Q16>> hq;
-  for (const auto& h : hd) hq.push_back({quantize(h.px), quantize(h.py), quantize(h.vx), quantize(h.vy), quantize(h.radius)});
+  for (const auto& h : hd)
+    hq.push_back({quantize(h.px), quantize(h.py), quantize(h.vx), quantize(h.vy), quantize(h.radius)});
   ASSERT_EQ(hq[0].vx.raw, 0);  // the residue is below half an LSB
   ASSERT_EQ(hq[0].vy.raw, 0);
   const LocalMapSpec spec;
@@ -679,8 +690,7 @@ TEST(StepRulesQ16, PointToSegmentDistanceIsWithinOneRawOfExact) {
     const double d = rng.uniform(0.0, 3.0), b = rng.uniform(-kPi, kPi);
     const double x3 = q(x1 + d * std::cos(b)), y3 = q(y1 + d * std::sin(b));
     const double exact = point_to_segment_dist(x1, y1, x2, y2, x3, y3);
-    const Q16 got = point_to_segment_dist(as<Q16>(x1), as<Q16>(y1), as<Q16>(x2), as<Q16>(y2), as<Q16>(x3),
-                                          as<Q16>(y3));
+    const Q16 got = point_to_segment_dist(as<Q16>(x1), as<Q16>(y1), as<Q16>(x2), as<Q16>(y2), as<Q16>(x3), as<Q16>(y3));
     worst = std::max(worst, std::fabs(got.to_double() - exact) * 65536.0);
   }
   EXPECT_LE(worst, 1.25);
@@ -696,7 +706,7 @@ TEST(StepRulesQ16, PointToSegmentDistanceIsWithinOneRawOfExact) {
 // A collision pair below Q16 resolution: the one (decision, action) pair
 // of the 500 test cases whose q16 reward estimate was on the other side of
 // the collision threshold from the float one with the model shipped until
-// 2026-12-22 (weights/dsarl_invisible_full_schedule.json; dsarl compare):
+// 2026-12-22 (weights/experiments/dsarl_invisible_full_schedule.json; dsarl compare):
 // test case 335, t = 7.00 s, action 48, human 2, the states printed with
 // %.17g from the world. The float separation is a 7.1 um penetration, under
 // half a Q16.16 step, so even the exact separation of the Q16-rounded states
@@ -711,13 +721,13 @@ TEST(StepRulesQ16, ACollisionPairBelowQ16ResolutionCannotBeCarried) {
   const double float_sep = swept_separation(rx, ry, radius, v.vx, v.vy, hx, hy, hvx, hvy, radius, dt);
   EXPECT_LT(float_sep, 0.0);  // the float estimate: a collision
   EXPECT_GT(float_sep, -0.5 / 65536);
-  const Q16 fixed_sep = swept_separation(as<Q16>(rx), as<Q16>(ry), as<Q16>(radius), as<Q16>(v.vx), as<Q16>(v.vy),
-                                         as<Q16>(hx), as<Q16>(hy), as<Q16>(hvx), as<Q16>(hvy), as<Q16>(radius),
-                                         as<Q16>(dt));
+  const Q16 fixed_sep =
+      swept_separation(as<Q16>(rx), as<Q16>(ry), as<Q16>(radius), as<Q16>(v.vx), as<Q16>(v.vy), as<Q16>(hx),
+                       as<Q16>(hy), as<Q16>(hvx), as<Q16>(hvy), as<Q16>(radius), as<Q16>(dt));
   EXPECT_EQ(fixed_sep.raw, 0);
   // The same Q16 inputs in double: still inside half a step of 0.
-  const double exact_on_q16 = swept_separation(q(rx), q(ry), q(radius), q(v.vx), q(v.vy), q(hx), q(hy), q(hvx),
-                                               q(hvy), q(radius), q(dt));
+  const double exact_on_q16 =
+      swept_separation(q(rx), q(ry), q(radius), q(v.vx), q(v.vy), q(hx), q(hy), q(hvx), q(hvy), q(radius), q(dt));
   EXPECT_GT(exact_on_q16, -0.5 / 65536);
   EXPECT_LT(exact_on_q16, 0.0);
 }
@@ -735,18 +745,17 @@ TEST(StepRulesQ16, TheTestSetsGoalPairIsWithinOneQ16StepOfTheRadius) {
   const ActionVelocity v = action_velocity(ActionSpaceSpec{}, 38, 1.0);
   const double dt = 0.25, radius = 0.3;
   const double end_distance = std::hypot(rx + v.vx * dt - gx, ry + v.vy * dt - gy);
-  EXPECT_GE(end_distance, radius);  // float: not at the goal
+  EXPECT_GE(end_distance, radius);                // float: not at the goal
   EXPECT_LT(end_distance - radius, 1.0 / 65536);  // within one Q16 step
-  EXPECT_GT(q(radius), radius);  // 19661 raw
+  EXPECT_GT(q(radius), radius);                   // 19661 raw
   RewardParams p;
   p.kind = RewardKind::kPaper;
   const double far = 100.0;
   const StepVerdict<double> vd = evaluate_step(reward_constants<double>(p), rx, ry, radius, gx, gy, v.vx, v.vy,
                                                static_cast<const HumanKinematics<double>*>(nullptr), 0, dt, false, far);
-  const StepVerdict<Q16> vq = evaluate_step(reward_constants<Q16>(p), as<Q16>(rx), as<Q16>(ry), as<Q16>(radius),
-                                            as<Q16>(gx), as<Q16>(gy), as<Q16>(v.vx), as<Q16>(v.vy),
-                                            static_cast<const HumanKinematics<Q16>*>(nullptr), 0, as<Q16>(dt), false,
-                                            as<Q16>(far));
+  const StepVerdict<Q16> vq = evaluate_step(
+      reward_constants<Q16>(p), as<Q16>(rx), as<Q16>(ry), as<Q16>(radius), as<Q16>(gx), as<Q16>(gy), as<Q16>(v.vx),
+      as<Q16>(v.vy), static_cast<const HumanKinematics<Q16>*>(nullptr), 0, as<Q16>(dt), false, as<Q16>(far));
   EXPECT_NE(vd.outcome, StepOutcome::kReachGoal);
   EXPECT_DOUBLE_EQ(vd.reward, 0.0);
   EXPECT_EQ(vq.outcome, StepOutcome::kReachGoal);
@@ -795,11 +804,11 @@ TEST(StepRulesQ16, EvaluateStepAgreesWithDouble) {
       continue;
     }
     ++compared;
-    const StepVerdict<double> vd = evaluate_step(cd, px, py, radius, gx, gy, cvx, cvy, hd.data(), count, dt,
-                                                 timed_out, std::numeric_limits<double>::infinity());
-    const StepVerdict<Q16> vq = evaluate_step(cq, as<Q16>(px), as<Q16>(py), as<Q16>(radius), as<Q16>(gx),
-                                              as<Q16>(gy), as<Q16>(cvx), as<Q16>(cvy), hq.data(), count,
-                                              as<Q16>(dt), timed_out, Q16::max());
+    const StepVerdict<double> vd = evaluate_step(cd, px, py, radius, gx, gy, cvx, cvy, hd.data(), count, dt, timed_out,
+                                                 std::numeric_limits<double>::infinity());
+    const StepVerdict<Q16> vq =
+        evaluate_step(cq, as<Q16>(px), as<Q16>(py), as<Q16>(radius), as<Q16>(gx), as<Q16>(gy), as<Q16>(cvx),
+                      as<Q16>(cvy), hq.data(), count, as<Q16>(dt), timed_out, Q16::max());
     // The RewardParams wrapper is the same function.
     const StepVerdict<double> vp = evaluate_step<double>(p, px, py, radius, gx, gy, cvx, cvy, hd.data(), count, dt,
                                                          timed_out, std::numeric_limits<double>::infinity());

@@ -7,8 +7,8 @@
 #include <random>
 #include <vector>
 
-#include "dsarl/runtime/kernels.hpp"
-#include "dsarl/runtime/qmath.hpp"
+#include "dsarl/runtime/nn/kernels.hpp"
+#include "dsarl/runtime/numeric/qmath.hpp"
 
 namespace q = dsarl::q;
 
@@ -48,13 +48,21 @@ TEST(QMath, RequantizeAppliesTheMultiplierWithOneRounding) {
   EXPECT_EQ(q::requantize32(-(std::int64_t{1} << 40), {16384, 14}), INT32_MIN);
 }
 
-// The multiply-high requantization (kernels.hpp) against qmath's, on
+// The multiply-high requantization (nn/kernels_portable.hpp) against qmath's, on
 // accumulators around every range boundary, every shift, both activations.
 TEST(QMath, FastRequantizationEqualsRequantize16) {
   std::mt19937_64 rng(7);
-  const std::int64_t edges[] = {0, 1, -1, (std::int64_t{1} << 31), -(std::int64_t{1} << 31), (std::int64_t{1} << 42) - 1,
-                                -(std::int64_t{1} << 42), std::int64_t{1} << 42, -(std::int64_t{1} << 42) - 1,
-                                (std::int64_t{1} << 46) - 1, -(std::int64_t{1} << 46) + 1};
+  const std::int64_t edges[] = {0,
+                                1,
+                                -1,
+                                (std::int64_t{1} << 31),
+                                -(std::int64_t{1} << 31),
+                                (std::int64_t{1} << 42) - 1,
+                                -(std::int64_t{1} << 42),
+                                std::int64_t{1} << 42,
+                                -(std::int64_t{1} << 42) - 1,
+                                (std::int64_t{1} << 46) - 1,
+                                -(std::int64_t{1} << 46) + 1};
   for (int shift = 1; shift <= 40; ++shift) {
     for (int trial = 0; trial < 3000; ++trial) {
       const q::Multiplier m{trial == 0 ? 0 : 16384 + static_cast<std::int32_t>(rng() % 16384), shift};
@@ -106,12 +114,13 @@ void check_dense(int qmax, std::uint32_t seed) {
     std::vector<q::Multiplier> rq(static_cast<std::size_t>(out));
     for (int o = 0; o < out; ++o) {
       bias[static_cast<std::size_t>(o)] = static_cast<std::int64_t>(rng() % 2000001) - 1000000;
-      rq[static_cast<std::size_t>(o)] = {16384 + static_cast<std::int32_t>(rng() % 16384), 20 + static_cast<std::int32_t>(rng() % 14)};
+      rq[static_cast<std::size_t>(o)] = {16384 + static_cast<std::int32_t>(rng() % 16384),
+                                         20 + static_cast<std::int32_t>(rng() % 14)};
     }
     std::vector<const std::int64_t*> init(static_cast<std::size_t>(rows), bias.data());
     std::vector<std::int16_t> y_opt(static_cast<std::size_t>(rows) * out), y_ref(y_opt.size());
-    q::dense_rows_opt<W, kInt32>(x.data(), cols, rows, w.data(), cols, cols, init.data(), rq.data(), out, relu,
-                                 y_opt.data(), out);
+    q::dense_rows_opt<W, kInt32>({x.data(), cols, rows}, {w.data(), cols, cols, out}, {init.data(), rq.data(), relu},
+                                 {y_opt.data(), out});
     std::vector<std::int64_t> acc(static_cast<std::size_t>(out));
     for (int r = 0; r < rows; ++r) {
       q::dense_ref(x.data() + static_cast<std::size_t>(r) * cols, cols, w.data(), bias.data(), rq.data(), out, relu,
@@ -143,7 +152,8 @@ void check_exact_dots(int qmax, std::uint32_t seed) {
       for (auto& v : w) v = (rng() & 1) ? big : static_cast<W>(-qmax);
       for (int k = 0; k < cols; ++k) {
         const std::int16_t sign = w[static_cast<std::size_t>(k)] > 0 ? 1 : -1;
-        for (int r = 0; r < 4; ++r) x[static_cast<std::size_t>(r) * cols + k] = static_cast<std::int16_t>((r % 2 ? -sign : sign) * 32767);
+        for (int r = 0; r < 4; ++r)
+          x[static_cast<std::size_t>(r) * cols + k] = static_cast<std::int16_t>((r % 2 ? -sign : sign) * 32767);
       }
     }
     std::int64_t got[4];
@@ -174,10 +184,12 @@ TEST(Kernels, SplitLayerEqualsWholeLayer) {
   std::vector<std::int64_t> bias(out, 12345);
   std::vector<q::Multiplier> rq(out, q::Multiplier{20000, 30});
   std::vector<std::int64_t> part(out), acc(out);
-  q::dense_rows_accumulate_opt(x.data() + ca, cols, 1, w.data() + ca, cols, cb, bias.data(), out, part.data(), out);
+  q::dense_rows_accumulate_opt<std::int16_t>({x.data() + ca, cols, 1}, {w.data() + ca, cols, cb, out}, bias.data(),
+                                             {part.data(), out});
   const std::int64_t* init[1] = {part.data()};
   std::vector<std::int16_t> y_split(out), y_whole(out);
-  q::dense_rows_opt<std::int16_t>(x.data(), cols, 1, w.data(), cols, ca, init, rq.data(), out, true, y_split.data(), out);
+  q::dense_rows_opt<std::int16_t>({x.data(), cols, 1}, {w.data(), cols, ca, out}, {init, rq.data(), true},
+                                  {y_split.data(), out});
   q::dense_ref(x.data(), cols, w.data(), bias.data(), rq.data(), out, true, acc.data(), y_whole.data());
   EXPECT_EQ(y_split, y_whole);
 }
@@ -221,9 +233,12 @@ TEST(Kernels, BlockedInt16KernelsAreBitExact) {
     std::vector<q::Multiplier> rq(static_cast<std::size_t>(out));
     for (int o = 0; o < out; ++o) {
       const int bits = 1 + static_cast<int>(rng() % 46);
-      bias[static_cast<std::size_t>(o)] = static_cast<std::int64_t>(rng() % (std::uint64_t{1} << bits)) * ((rng() & 1) ? 1 : -1);
-      const std::int32_t shift = fast_range ? 27 + static_cast<std::int32_t>(rng() % 7) : 1 + static_cast<std::int32_t>(rng() % 40);
-      rq[static_cast<std::size_t>(o)] = {(rng() % 16) == 0 ? 0 : 16384 + static_cast<std::int32_t>(rng() % 16384), shift};
+      bias[static_cast<std::size_t>(o)] =
+          static_cast<std::int64_t>(rng() % (std::uint64_t{1} << bits)) * ((rng() & 1) ? 1 : -1);
+      const std::int32_t shift =
+          fast_range ? 27 + static_cast<std::int32_t>(rng() % 7) : 1 + static_cast<std::int32_t>(rng() % 40);
+      rq[static_cast<std::size_t>(o)] = {(rng() % 16) == 0 ? 0 : 16384 + static_cast<std::int32_t>(rng() % 16384),
+                                         shift};
     }
     // Each row its own starting accumulators, as the hoisted engine's.
     std::vector<std::vector<std::int64_t>> init(static_cast<std::size_t>(rows), bias);
@@ -233,11 +248,11 @@ TEST(Kernels, BlockedInt16KernelsAreBitExact) {
       init_rows.push_back(row.data());
     }
     std::vector<std::int16_t> y_opt(static_cast<std::size_t>(rows) * out), y_ref(y_opt.size());
-    q::dense_rows_blocked(x.data() + col0, in, rows, blocked.data(), in, col0, cols, init_rows.data(), rq.data(), out, relu,
-                          y_opt.data(), out);
+    q::dense_rows_blocked({x.data() + col0, in, rows}, {blocked.data(), in, col0, cols, out},
+                          {init_rows.data(), rq.data(), relu}, {y_opt.data(), out});
     std::vector<std::int64_t> acc_opt(static_cast<std::size_t>(rows) * out);
-    q::dense_rows_accumulate_blocked(x.data() + col0, in, rows, blocked.data(), in, col0, cols, bias.data(), out,
-                                     acc_opt.data(), out);
+    q::dense_rows_accumulate_blocked({x.data() + col0, in, rows}, {blocked.data(), in, col0, cols, out}, bias.data(),
+                                     {acc_opt.data(), out});
     for (int r = 0; r < rows; ++r) {
       std::vector<std::int64_t> acc = init[static_cast<std::size_t>(r)];
       const std::int16_t* xr = x.data() + static_cast<std::size_t>(r) * in + col0;

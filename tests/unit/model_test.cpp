@@ -13,17 +13,19 @@
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_net.hpp"
 #include "dsarl/model/value_policy.hpp"
-#include "dsarl/sim/numpy_random.hpp"
+#include "dsarl/world/numpy_random.hpp"
 
 namespace dsarl::model {
 namespace {
 
 Model make(PolicyKind k, std::uint64_t seed = 3) {
-  return random_model(default_architecture(k), ActionSpaceSpec{}, sim::WorldConfig{}, LookaheadMode::kConstantVelocity, seed);
+  return random_model(default_architecture(k), ActionSpaceSpec{}, sim::WorldConfig{}, LookaheadMode::kConstantVelocity,
+                      seed);
 }
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("dsarl_model_test_" + std::to_string(::getpid()) + "_" + name)).string();
+  return (std::filesystem::temp_directory_path() / ("dsarl_model_test_" + std::to_string(::getpid()) + "_" + name))
+      .string();
 }
 
 std::string load_error(const std::string& text) {
@@ -40,7 +42,7 @@ std::string load_error(const std::string& text) {
 TEST(Model, DsarlShapesFollowTheIssueDecision) {
   const auto t = expected_tensors(default_architecture(PolicyKind::kDsarl));
   EXPECT_EQ(t.at("mlp1.0.weight"), (std::vector<int>{150, 61}));
-  EXPECT_EQ(t.at("mlp2.2.weight"), (std::vector<int>{100, 100}));       // mlp2 ends in 100
+  EXPECT_EQ(t.at("mlp2.2.weight"), (std::vector<int>{100, 100}));        // mlp2 ends in 100
   EXPECT_EQ(t.at("attention2.0.weight"), (std::vector<int>{100, 200}));  // psi_beta on [p_i, mean p]
   EXPECT_EQ(t.at("mlp3.0.weight"), (std::vector<int>{150, 106}));        // [s (6), k (100)]
   const auto s = expected_tensors(default_architecture(PolicyKind::kSarl));
@@ -131,7 +133,8 @@ TEST(Model, ParseModelRejectsWhatWasUndefinedBehaviour) {
   EXPECT_NE(parse_error(j).find("bytes: provenance.seed: must be a non-negative integer"), std::string::npos);
   j = good;
   j["tensors"]["mlp3.6.bias"]["data"] = {1e300};  // a double to float out of range
-  EXPECT_NE(parse_error(j).find("tensors.mlp3.6.bias.data: values must be finite"), std::string::npos) << parse_error(j);
+  EXPECT_NE(parse_error(j).find("tensors.mlp3.6.bias.data: values must be finite"), std::string::npos)
+      << parse_error(j);
   EXPECT_NE(parse_error(nlohmann::json::array()).find("bytes: weights file: must be a JSON object"), std::string::npos);
   // A number beyond double: nlohmann throws out_of_range, not parse_error (the fuzzer's first finding).
   std::string text = good.dump();
@@ -140,7 +143,8 @@ TEST(Model, ParseModelRejectsWhatWasUndefinedBehaviour) {
     parse_model(text, "bytes");
     ADD_FAILURE() << "1e400 loaded";
   } catch (const ModelError& e) {
-    EXPECT_NE(std::string(e.what()).find("bytes: not valid JSON ([json.exception.out_of_range.406]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bytes: not valid JSON ([json.exception.out_of_range.406]"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -244,8 +248,10 @@ TEST(ValuePolicy, LookaheadRewardIsTheWorldsStepReward) {
       const std::vector<float> values = policy.action_values();
       if (values.empty()) break;
       for (int a = 0; a < 80; a += 7) {
-        const sim::StepResult r = world.peek({table[static_cast<std::size_t>(a)].vx, table[static_cast<std::size_t>(a)].vy}, nullptr);
-        EXPECT_FLOAT_EQ(values[static_cast<std::size_t>(a)], static_cast<float>(r.reward)) << "case " << c << " t " << t << " a " << a;
+        const sim::StepResult r =
+            world.peek({table[static_cast<std::size_t>(a)].vx, table[static_cast<std::size_t>(a)].vy}, nullptr);
+        EXPECT_FLOAT_EQ(values[static_cast<std::size_t>(a)], static_cast<float>(r.reward))
+            << "case " << c << " t " << t << " a " << a;
         ++compared;
         nonzero += r.reward != 0.0;
       }

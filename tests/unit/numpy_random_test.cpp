@@ -1,6 +1,6 @@
 // numpy legacy RandomState compatibility (golden values: numpy 1.24.2, from
 // ../shared/reference/crowdnav.md §9.2).
-#include "dsarl/sim/numpy_random.hpp"
+#include "dsarl/world/numpy_random.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::sim {
 namespace {

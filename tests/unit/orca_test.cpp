@@ -1,5 +1,5 @@
 // ORCA unit tests: the linear programs and two-agent encounters.
-#include "dsarl/sim/orca.hpp"
+#include "dsarl/world/orca.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,9 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/crowdnav_orca.hpp"
-#include "dsarl/sim/numpy_random.hpp"
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/crowdnav_orca.hpp"
+#include "dsarl/world/numpy_random.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::sim::orca {
 namespace {
@@ -100,8 +100,8 @@ TEST(Orca, HeadOnPairPassesWithoutCollision) {
     step_all(a, p);
     min_dist = std::min(min_dist, length(a[0].position - a[1].position));
   }
-  EXPECT_GT(min_dist, 0.62f - 1e-3f);            // never closer than the combined radius
-  EXPECT_GT(a[0].position.x, 2.0f);              // both got past each other
+  EXPECT_GT(min_dist, 0.62f - 1e-3f);  // never closer than the combined radius
+  EXPECT_GT(a[0].position.x, 2.0f);    // both got past each other
   EXPECT_LT(a[1].position.x, -2.0f);
 }
 
@@ -152,9 +152,7 @@ double worst_speed_ratio(bool strict) {
   return worst;
 }
 
-TEST(Orca, StrictSpeedLimitHoldsEverywhere) {
-  EXPECT_LE(worst_speed_ratio(true), 1.0 + 1e-6);
-}
+TEST(Orca, StrictSpeedLimitHoldsEverywhere) { EXPECT_LE(worst_speed_ratio(true), 1.0 + 1e-6); }
 
 TEST(Orca, RvoCompatibleModeOvershootsOnlyInDegenerateCases) {
   // Documents RVO2's float32 behaviour that CrowdNav inherits (see

@@ -1,5 +1,5 @@
 // Scenario generation against CrowdNav's numpy seeding.
-#include "dsarl/sim/scenario.hpp"
+#include "dsarl/world/scenario.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::sim {
 namespace {
@@ -22,10 +22,34 @@ struct Golden {
 // From ../shared/reference/crowdnav.md §9.3 (an independent numpy
 // re-implementation of crowd_sim.py, 6 decimals).
 const Golden kGolden[] = {
-    {Phase::kTest, 0, {{-2.662556, -2.837985}, {-3.602511, 0.158978}, {3.767053, 0.745156}, {1.887199, -3.111199}, {-3.434023, 2.751288}}},
-    {Phase::kTest, 1, {{-1.618984, 3.44898}, {-4.101756, 1.387031}, {-2.68457, 3.307648}, {-3.14611, -2.395944}, {-3.568137, -0.093963}}},
-    {Phase::kTest, 2, {{2.717825, 2.814564}, {-3.512284, -2.488272}, {-2.860817, 2.848451}, {-2.444593, 3.660516}, {-1.780409, -3.871627}}},
-    {Phase::kVal, 0, {{-3.598146, -1.10491}, {-3.304583, 1.992371}, {-2.682673, 2.703396}, {-3.214363, -2.087485}, {1.073983, -3.458948}}},
+    {Phase::kTest,
+     0,
+     {{-2.662556, -2.837985},
+      {-3.602511, 0.158978},
+      {3.767053, 0.745156},
+      {1.887199, -3.111199},
+      {-3.434023, 2.751288}}},
+    {Phase::kTest,
+     1,
+     {{-1.618984, 3.44898},
+      {-4.101756, 1.387031},
+      {-2.68457, 3.307648},
+      {-3.14611, -2.395944},
+      {-3.568137, -0.093963}}},
+    {Phase::kTest,
+     2,
+     {{2.717825, 2.814564},
+      {-3.512284, -2.488272},
+      {-2.860817, 2.848451},
+      {-2.444593, 3.660516},
+      {-1.780409, -3.871627}}},
+    {Phase::kVal,
+     0,
+     {{-3.598146, -1.10491},
+      {-3.304583, 1.992371},
+      {-2.682673, 2.703396},
+      {-3.214363, -2.087485},
+      {1.073983, -3.458948}}},
 };
 
 TEST(Scenario, CircleCrossingMatchesCrowdNavGoldenStarts) {

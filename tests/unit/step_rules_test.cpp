@@ -1,11 +1,11 @@
 // CrowdNav's step() rules: swept-segment collision, timeout priority, goal test, rewards.
-#include "dsarl/runtime/step_rules.hpp"
+#include "dsarl/runtime/lookahead/step_rules.hpp"
 
 #include <limits>
 
 #include <gtest/gtest.h>
 
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl {
 namespace {

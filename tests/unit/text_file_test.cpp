@@ -1,6 +1,6 @@
 // write_text_file: every output file of the CLI goes through it, so its two
 // failure modes must be errors that name the file.
-#include "dsarl/tools/text_file.hpp"
+#include "dsarl/evaluation/text_file.hpp"
 
 #include <unistd.h>
 

@@ -5,15 +5,15 @@
 
 #include "dsarl/model/random_init.hpp"
 #include "dsarl/model/value_net.hpp"
-#include "dsarl/sim/numpy_random.hpp"
 #include "dsarl/trainer/torch_value_net.hpp"
+#include "dsarl/world/numpy_random.hpp"
 
 namespace dsarl::trainer {
 namespace {
 
 TEST(TorchValueNet, EqualsTheFloatReferenceForEveryPolicy) {
-  for (model::PolicyKind k : {model::PolicyKind::kCadrl, model::PolicyKind::kLstmRl, model::PolicyKind::kSarl,
-                              model::PolicyKind::kDsarl}) {
+  for (model::PolicyKind k :
+       {model::PolicyKind::kCadrl, model::PolicyKind::kLstmRl, model::PolicyKind::kSarl, model::PolicyKind::kDsarl}) {
     const model::Model m = model::random_model(model::default_architecture(k), ActionSpaceSpec{}, sim::WorldConfig{},
                                                model::LookaheadMode::kConstantVelocity, 11);
     TorchValueNet tnet(m);
@@ -27,7 +27,8 @@ TEST(TorchValueNet, EqualsTheFloatReferenceForEveryPolicy) {
     const torch::Tensor x = torch::from_blob(rows.data(), {batch, humans, dim}, torch::kFloat32).clone();
     const torch::Tensor y = tnet.forward(x).detach();
     ASSERT_EQ(y.size(0), batch);
-    for (int b = 0; b < batch; ++b) EXPECT_NEAR(y[b].item<float>(), ref[static_cast<std::size_t>(b)], 1e-5) << model::to_string(k);
+    for (int b = 0; b < batch; ++b)
+      EXPECT_NEAR(y[b].item<float>(), ref[static_cast<std::size_t>(b)], 1e-5) << model::to_string(k);
   }
 }
 

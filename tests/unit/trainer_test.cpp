@@ -6,16 +6,17 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
 #include "dsarl/model/model.hpp"
 #include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/trainer.hpp"
-#include <nlohmann/json.hpp>
 
 namespace dsarl::trainer {
 namespace {
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("dsarl_trainer_test_" + std::to_string(::getpid()) + "_" + name)).string();
+  return (std::filesystem::temp_directory_path() / ("dsarl_trainer_test_" + std::to_string(::getpid()) + "_" + name))
+      .string();
 }
 
 TrainOptions tiny(model::PolicyKind kind, const std::string& out) {
@@ -40,8 +41,8 @@ TrainOptions tiny(model::PolicyKind kind, const std::string& out) {
 }
 
 TEST(Trainer, TinyRunLearnsAndWritesALoadableModel) {
-  for (model::PolicyKind k : {model::PolicyKind::kDsarl, model::PolicyKind::kSarl, model::PolicyKind::kCadrl,
-                              model::PolicyKind::kLstmRl}) {
+  for (model::PolicyKind k :
+       {model::PolicyKind::kDsarl, model::PolicyKind::kSarl, model::PolicyKind::kCadrl, model::PolicyKind::kLstmRl}) {
     const std::string out = temp_path(std::string(model::to_string(k)) + ".json");
     const TrainResult r = train(tiny(k, out));
     EXPECT_TRUE(r.finished);

@@ -17,10 +17,10 @@
 
 #include <gtest/gtest.h>
 
-#include "dsarl/runtime/firmware_core.hpp"
-#include "dsarl/sim/firmware_loop.hpp"
-#include "dsarl/sim/open_bus.hpp"
-#include "dsarl/sim/socketcan_bus.hpp"
+#include "dsarl/bus/open_bus.hpp"
+#include "dsarl/bus/socketcan_bus.hpp"
+#include "dsarl/firmware/firmware_loop.hpp"
+#include "dsarl/runtime/firmware/firmware_core.hpp"
 
 namespace {
 
@@ -40,13 +40,13 @@ bool have_vcan(std::string* why) {
   return true;
 }
 
-#define REQUIRE_VCAN()                                          \
-  do {                                                          \
-    std::string why;                                            \
+#define REQUIRE_VCAN()                                             \
+  do {                                                             \
+    std::string why;                                               \
     if (!have_vcan(&why)) GTEST_SKIP() << "no vcan here: " << why; \
   } while (0)
 
-constexpr std::int64_t kWaitUs = 2000000;  // generous: the frame is already queued or never comes
+constexpr std::int64_t kWaitUs = 2000000;    // generous: the frame is already queued or never comes
 constexpr std::int64_t kNothingUs = 100000;  // a frame that was filtered out must not arrive in this time either
 
 double realtime_now() {
@@ -254,7 +254,8 @@ TEST(SocketCanBus, FullTransmitQueueEnobufsIsReportedAndCounted) {
   stop.store(true);
   loop.join();
   EXPECT_GE(report.periods, 3u);
-  EXPECT_EQ(report.send_failures, 2 * report.periods) << "each period sends a status and a reject-counter frame; none went out";
+  EXPECT_EQ(report.send_failures, 2 * report.periods)
+      << "each period sends a status and a reject-counter frame; none went out";
   EXPECT_NE(report.last_error.find("No buffer space available"), std::string::npos) << report.last_error;
   EXPECT_TRUE(core.faults() & can::kFaultTxFailure) << "the status frame's fault bits say transmission failed";
   EXPECT_EQ(bus->stats().sent, 0u);

@@ -14,7 +14,7 @@ std::uint32_t semihost(std::uint32_t op, const void* arg) {
 
 constexpr std::uint32_t kSysWrite0 = 0x04;
 constexpr std::uint32_t kSysExit = 0x18;
-constexpr std::uint32_t kApplicationExit = 0x20026;   // QEMU exits with status 0
+constexpr std::uint32_t kApplicationExit = 0x20026;      // QEMU exits with status 0
 constexpr std::uint32_t kRunTimeErrorUnknown = 0x20023;  // status 1
 
 }  // namespace

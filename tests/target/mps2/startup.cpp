@@ -43,7 +43,20 @@ extern "C" [[noreturn]] void dsarl_reset_handler() {
 // Initial stack pointer, reset, then NMI .. SysTick (the 14 system
 // exceptions, SysTick last); no device interrupt is enabled.
 using Vector = void (*)();
-extern "C" __attribute__((section(".vectors"), used)) const Vector dsarl_vectors[16] = {
-    reinterpret_cast<Vector>(__stack_top), dsarl_reset_handler, fault_handler, fault_handler, fault_handler,
-    fault_handler, fault_handler, nullptr, nullptr, nullptr, nullptr, fault_handler, fault_handler, nullptr,
-    fault_handler, dsarl_systick_handler};
+extern "C" __attribute__((section(".vectors"), used))
+const Vector dsarl_vectors[16] = {reinterpret_cast<Vector>(__stack_top),
+                                  dsarl_reset_handler,
+                                  fault_handler,
+                                  fault_handler,
+                                  fault_handler,
+                                  fault_handler,
+                                  fault_handler,
+                                  nullptr,
+                                  nullptr,
+                                  nullptr,
+                                  nullptr,
+                                  fault_handler,
+                                  fault_handler,
+                                  nullptr,
+                                  fault_handler,
+                                  dsarl_systick_handler};

@@ -11,7 +11,7 @@
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/codegen/quantize.hpp"
 #include "dsarl/model/model.hpp"
-#include "dsarl/sim/world.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::codegen {
 
@@ -27,7 +27,7 @@ std::shared_ptr<const QuantizedPolicy> quantize_in_memory(
 
 struct EngineAgreement {
   std::string engine;
-  long long decisions = 0;        // greedy float decisions with humans, compared
+  long long decisions = 0;  // greedy float decisions with humans, compared
   long long same_action = 0;
   double max_value_error = 0.0;   // max over decisions and actions of |value_fixed - value_float|
   double mean_value_error = 0.0;  // mean over decisions and actions
@@ -50,7 +50,9 @@ struct EngineAgreement {
   double first_mismatch_fixed_reward = 0.0, first_mismatch_float_reward = 0.0;
   long long status_mismatch = 0;  // fixed engine did not return kOk where float valued actions
   long long actions = 0;          // (decision, action) pairs compared
-  double agreement() const { return decisions > 0 ? static_cast<double>(same_action) / static_cast<double>(decisions) : 0.0; }
+  double agreement() const {
+    return decisions > 0 ? static_cast<double>(same_action) / static_cast<double>(decisions) : 0.0;
+  }
 };
 
 struct CompareOptions {
@@ -63,9 +65,8 @@ struct CompareOptions {
 
 // Runs the float policy on the cases; at every decision each engine decides
 // from the same observation. `progress(done, total)` after each case.
-std::vector<EngineAgreement> compare_engines(const model::Model& m,
-                                             const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
-                                             const CompareOptions& options,
-                                             const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
+std::vector<EngineAgreement> compare_engines(
+    const model::Model& m, const std::vector<std::pair<std::string, std::shared_ptr<DecisionEngine>>>& engines,
+    const CompareOptions& options, const std::function<void(std::uint32_t, std::uint32_t)>& progress = {});
 
 }  // namespace dsarl::codegen

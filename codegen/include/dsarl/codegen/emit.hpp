@@ -16,9 +16,9 @@
 namespace dsarl::codegen {
 
 struct Footprint {
-  std::int64_t flash_bytes = 0;     // const tables (weights, biases, multipliers, formats, actions)
-  std::int64_t weight_bytes = 0;    // of which weights
-  std::int64_t workspace_bytes = 0; // the static arena on a 32-bit target (4-byte pointers)
+  std::int64_t flash_bytes = 0;              // const tables (weights, biases, multipliers, formats, actions)
+  std::int64_t weight_bytes = 0;             // of which weights
+  std::int64_t workspace_bytes = 0;          // the static arena on a 32-bit target (4-byte pointers)
   std::int64_t compact_workspace_bytes = 0;  // the same built with DSARL_COMPACT_WORKSPACE
   int max_humans = 0, width = 0, map_size = 0, block = 0;
   int embed_width = 0;  // the e and p rows: the wider of mlp1's and mlp2's outputs, even
@@ -42,6 +42,13 @@ struct NetShape {
 };
 
 Footprint footprint(const QuantizedPolicy& qp);
+// sizeof(q::HoistedWorkspace) for f's shape (max_humans, width, map_size,
+// embed_width), `block` actions per pass, maps hoisted or not, with pointers
+// of `pointer_bytes`: computed member by member from qnet_hoisted.hpp's
+// layout. footprint() gives it for 4-byte pointers (Cortex-M); every
+// generated source static_asserts that figure on 32-bit builds, a host test
+// holds it for the host's pointers.
+std::int64_t hoisted_workspace_bytes(const Footprint& f, int block, bool hoist_maps, int pointer_bytes);
 NetShape net_shape(const QuantizedPolicy& qp);
 MacCount count_macs(const NetShape& shape, int humans);
 MacCount count_macs(const QuantizedPolicy& qp, int humans);
@@ -74,7 +81,8 @@ std::string generated_format_check(const std::string& name);
 
 // Writes the four files through temporary names (see emit()).
 EmittedFiles write_kernel_files(const std::string& dir, const std::string& name, const std::string& header,
-                                const std::string& source, const std::string& report_md, const std::string& report_json);
+                                const std::string& source, const std::string& report_md,
+                                const std::string& report_json);
 
 // The report's stack line: the bound, its deepest chain, and RAM = the
 // board's workspace + the bound.

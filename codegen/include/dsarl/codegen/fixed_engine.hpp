@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "dsarl/codegen/quantize.hpp"
-#include "dsarl/runtime/qpolicy.hpp"
-#include "dsarl/sim/episode.hpp"
+#include "dsarl/runtime/nn/qpolicy.hpp"
+#include "dsarl/world/episode.hpp"
 
 namespace dsarl::codegen {
 

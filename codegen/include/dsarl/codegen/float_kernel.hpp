@@ -12,7 +12,7 @@
 #include "dsarl/codegen/emit.hpp"
 #include "dsarl/codegen/fixed_engine.hpp"
 #include "dsarl/model/model.hpp"
-#include "dsarl/runtime/float_policy.hpp"
+#include "dsarl/runtime/nn/float_policy.hpp"
 
 namespace dsarl::codegen {
 
@@ -24,7 +24,7 @@ class FloatTables {
   FloatTables& operator=(const FloatTables&) = delete;
 
   struct Layer {
-    std::string name;  // CrowdNav's, e.g. "mlp1.0"
+    std::string name;          // CrowdNav's, e.g. "mlp1.0"
     std::vector<float> wt, b;  // wt: transposed, [in][out] (f::DenseLayer)
     f::DenseLayer view{};
   };
@@ -36,7 +36,7 @@ class FloatTables {
 
   f::Policy policy{};
   model::PolicyKind kind = model::PolicyKind::kDsarl;
-  bool oracle_model = false;  // trained with the oracle lookahead; the kernel looks ahead with constant velocity
+  bool oracle_model = false;    // trained with the oracle lookahead; the kernel looks ahead with constant velocity
   std::vector<MlpTables> mlps;  // mlp1, mlp2, attention, [attention2], mlp3
   std::vector<float> speed_fraction, heading_cos, heading_sin;
 

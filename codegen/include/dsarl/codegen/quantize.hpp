@@ -11,9 +11,9 @@
 
 #include "dsarl/codegen/float_graph.hpp"
 #include "dsarl/model/model.hpp"
-#include "dsarl/runtime/qpolicy.hpp"
-#include "dsarl/sim/episode.hpp"
-#include "dsarl/sim/world.hpp"
+#include "dsarl/runtime/nn/qpolicy.hpp"
+#include "dsarl/world/episode.hpp"
+#include "dsarl/world/world.hpp"
 
 namespace dsarl::codegen {
 
@@ -86,10 +86,10 @@ Calibration calibrate(const model::Model& m, const CalibrationOptions& options,
 struct LayerReport {
   std::string name;  // CrowdNav's name, e.g. "mlp1.0"
   int in = 0, out = 0;
-  std::string weight_type;     // int16 | int8
+  std::string weight_type;                            // int16 | int8
   double weight_scale_min = 0, weight_scale_max = 0;  // per-channel scales (real per integer step)
-  double out_scale_min = 0, out_scale_max = 0;  // per-channel output scales (Q8.24 output: 2^-24)
-  std::string out_format;      // "int16" | "Q8.24"
+  double out_scale_min = 0, out_scale_max = 0;        // per-channel output scales (Q8.24 output: 2^-24)
+  std::string out_format;                             // "int16" | "Q8.24"
   bool relu = false;
   bool int32_accumulate = false;
   double accumulator_bound_log2 = 0;  // log2 of max_c (sum |w| * 32767 + |bias|)

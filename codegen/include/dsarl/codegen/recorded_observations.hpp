@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "dsarl/runtime/qpolicy.hpp"
-#include "dsarl/sim/agent.hpp"
+#include "dsarl/runtime/nn/qpolicy.hpp"
+#include "dsarl/world/agent.hpp"
 
 namespace dsarl::codegen {
 
@@ -17,7 +17,8 @@ namespace dsarl::codegen {
 // 500), one per step of the float policy's own episode, with the number of
 // humans varied (0..5 by dropping, 14 by adding shifted copies) by an RNG
 // seeded with first_case.
-std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count, std::uint32_t first_case);
+std::vector<q::Observation> recorded_observations(const std::string& weights, std::size_t count,
+                                                  std::uint32_t first_case);
 
 // The same recordings as world states (robot and humans, before
 // to_observation), for tests that send them as the plant does

@@ -24,10 +24,10 @@ namespace dsarl::codegen {
 
 struct StackFunction {
   std::int64_t frame_bytes = 0;
-  bool from_disassembly = false;      // not in any .ci file
-  bool unbounded = false;             // .ci "dynamic" without "bounded", or sp lowered by a register
-  bool indirect_call = false;         // calls through a pointer
-  std::vector<std::string> callees;   // symbol names, in the order seen
+  bool from_disassembly = false;     // not in any .ci file
+  bool unbounded = false;            // .ci "dynamic" without "bounded", or sp lowered by a register
+  bool indirect_call = false;        // calls through a pointer
+  std::vector<std::string> callees;  // symbol names, in the order seen
 };
 
 // Symbol name (mangled) -> function.

@@ -13,10 +13,10 @@
 namespace dsarl::codegen {
 
 struct TargetToolchain {
-  std::string cxx;                      // arm-none-eabi-g++ (a name found on PATH, or a path)
-  std::vector<std::string> cxx_flags;   // as the M4 images compile the kernel
+  std::string cxx;                     // arm-none-eabi-g++ (a name found on PATH, or a path)
+  std::vector<std::string> cxx_flags;  // as the M4 images compile the kernel
   std::vector<std::string> link_flags;
-  std::string runtime_include;          // runtime/include
+  std::string runtime_include;  // runtime/include
 };
 
 // The M4 toolchain of this build (the compiler looked up on PATH).
