@@ -8,7 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libeigen3-dev
   libtorch-dev libopenblas0-pthread python3-torch
-  python3-can can-utils iproute2
+  python3-can python3-canmatrix can-utils iproute2
   slurm-wlm munge
   qemu-system-x86 busybox-static cpio
   clang libclang-rt-14-dev clang-format

@@ -23,7 +23,8 @@ add_library(dsarl_bus
   bus/src/socketcan_bus.cpp
   bus/src/open_bus.cpp
   bus/src/candump_log.cpp
-  bus/src/fault_injector.cpp)
+  bus/src/fault_injector.cpp
+  bus/src/dbc_writer.cpp)
 target_include_directories(dsarl_bus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/bus/include)
 target_link_libraries(dsarl_bus PUBLIC dsarl_runtime Threads::Threads)
 dsarl_warnings(dsarl_bus)

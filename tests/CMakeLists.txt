@@ -21,9 +21,10 @@ gtest_discover_tests(dsarl_unit_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 
 
 # The CAN protocol, candump logs and `dsarl decode`'s library; the drift tests
 # hold dsarl.dbc and PROTOCOL.md equal to the C++ table.
-add_executable(dsarl_can_tests unit/can_protocol_test.cpp unit/candump_log_test.cpp)
+add_executable(dsarl_can_tests unit/can_protocol_test.cpp unit/candump_log_test.cpp unit/dbc_test.cpp)
 target_link_libraries(dsarl_can_tests PRIVATE dsarl_evaluation GTest::gtest_main)
 target_compile_definitions(dsarl_can_tests PRIVATE DSARL_DBC_PATH="${CMAKE_SOURCE_DIR}/dsarl.dbc"
+  DSARL_FD_DBC_PATH="${CMAKE_SOURCE_DIR}/dsarl_fd.dbc"
   DSARL_PROTOCOL_MD_PATH="${CMAKE_SOURCE_DIR}/PROTOCOL.md")
 dsarl_warnings(dsarl_can_tests)
 gtest_discover_tests(dsarl_can_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit)
@@ -218,6 +219,12 @@ if(Torch_FOUND)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/slurm_sweep_test.sh $<TARGET_FILE:dsarl> ${CMAKE_SOURCE_DIR})
   set_tests_properties(slurm_sweep_requeue_resumes PROPERTIES TIMEOUT 2400)
 endif()
+
+# The generated DBCs in an outside tool: canmatrix decodes `dsarl fil` bus logs
+# (nodes 0, 9, 15; classic and FD) and must agree with `dsarl decode`.
+add_test(NAME dbc_decodes_in_canmatrix
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/dbc_outside_tool_test.py $<TARGET_FILE:dsarl>
+          ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
 
 # The library graph of the CMake files (add_library, target_link_libraries
 # between dsarl_* libraries) has no cycle: each layer links only the ones below.

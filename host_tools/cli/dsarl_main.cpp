@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
                                             dsarl::cli::add_train(app),
                                             dsarl::cli::add_slim_checkpoint(app),
                                             dsarl::cli::add_import_crowdnav(app),
-                                            dsarl::cli::add_decode(app)};
+                                            dsarl::cli::add_decode(app),
+                                            dsarl::cli::add_dbc(app)};
   if (is_unknown_command(app, argc, argv)) return kExitUsage;
   if (const int code = parse(app, argc, argv); code >= 0) return code;
   try {

@@ -1,6 +1,12 @@
 // The snapshot PROTOCOL.md's `cansend` examples show, for the tests that
-// encode, log and decode it.
+// encode, log and decode it; and a whole-file reader for the drift tests.
 #pragma once
+
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
 
 #include "dsarl/runtime/can/can_protocol.hpp"
 
@@ -20,6 +26,15 @@ inline Snapshot protocol_example_snapshot() {
   s.sequence = 1;
   s.timestamp_ms = 250;
   return s;
+}
+
+// A file the test reads whole (the DBCs, PROTOCOL.md).
+inline std::string read_text(const char* path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << "cannot open " << path;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace dsarl::can::test

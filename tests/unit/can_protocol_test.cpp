@@ -1,7 +1,7 @@
 // The CAN protocol (runtime/include/dsarl/runtime/can/can_protocol.hpp): CRC
 // test vectors, the bit layout of every message, command/reset validation,
-// snapshot framing (classic and FD), unit conversions; and the drift tests:
-// dsarl.dbc and PROTOCOL.md against the C++ table.
+// snapshot framing (classic and FD), unit conversions; and PROTOCOL.md
+// against the C++ table. The DBC files: dbc_test.cpp.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -26,14 +26,6 @@ namespace {
 using namespace dsarl::can;
 
 std::vector<std::uint8_t> bytes_of(const char* s) { return {s, s + std::strlen(s)}; }
-
-std::string read_text(const char* path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << "cannot open " << path;
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // ------------------------------------------------------------------ CRCs --
 
@@ -541,380 +533,6 @@ TEST(CanUnits, Q16ToVelocityUnitsRoundsHalfUpAndSaturatesSymmetrically) {
   EXPECT_EQ(q16_to_velocity_units(dsarl::Q16::from_raw(INT32_MIN)), -32767);
 }
 
-// ------------------------------------------------------ DBC drift test --
-
-struct DbcSignal {
-  std::string name, byte_order, sign, factor, offset, min, max, unit;
-  int start = -1, length = -1;
-  std::vector<std::string> receivers;
-};
-struct DbcMessage {
-  std::uint32_t id = 0;
-  std::string name, sender;
-  int dlc = -1;
-  std::vector<DbcSignal> signals;
-};
-struct Dbc {
-  std::vector<std::string> nodes;
-  std::vector<DbcMessage> messages;
-  std::map<std::uint32_t, std::string> message_comments;
-  std::map<std::pair<std::uint32_t, std::string>, std::string> signal_comments;
-  bool cycle_time_defined = false;
-  std::map<std::uint32_t, int> cycle_ms;
-  std::map<std::string, std::map<int, std::string>> value_tables;  // signal -> raw -> name
-  std::vector<std::string> errors;
-};
-
-// Reads one line of the DBC left to right; any mismatch throws, so a line
-// either is a statement exactly as we write them or is reported.
-class LineCursor {
- public:
-  explicit LineCursor(const std::string& line) : s_(line) {}
-  bool starts_with(const char* lit) const { return s_.compare(pos_, std::strlen(lit), lit) == 0; }
-  void lit(const char* lit) {
-    if (!starts_with(lit)) fail(std::string("expected \"") + lit + "\"");
-    pos_ += std::strlen(lit);
-  }
-  std::string word() {  // identifier or unsigned integer
-    const std::size_t start = pos_;
-    while (pos_ < s_.size() && (std::isalnum(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '_')) ++pos_;
-    if (pos_ == start) fail("expected a name or number");
-    return s_.substr(start, pos_ - start);
-  }
-  int integer() {
-    const std::string w = word();
-    if (w.find_first_not_of("0123456789") != std::string::npos) fail("expected an integer, got " + w);
-    return std::stoi(w);
-  }
-  std::string number() {  // as written: -?digits[.digits]
-    const std::size_t start = pos_;
-    if (pos_ < s_.size() && s_[pos_] == '-') ++pos_;
-    while (pos_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '.')) ++pos_;
-    if (pos_ == start || s_[pos_ - 1] == '-') fail("expected a number");
-    return s_.substr(start, pos_ - start);
-  }
-  char one_of(const char* chars) {
-    if (pos_ >= s_.size() || std::strchr(chars, s_[pos_]) == nullptr) fail(std::string("expected one of ") + chars);
-    return s_[pos_++];
-  }
-  std::string quoted() {
-    lit("\"");
-    const std::size_t close = s_.find('"', pos_);
-    if (close == std::string::npos) fail("unterminated string");
-    std::string q = s_.substr(pos_, close - pos_);
-    pos_ = close + 1;
-    return q;
-  }
-  bool at_end() const { return pos_ == s_.size(); }
-  void end() {
-    if (!at_end()) fail("unexpected \"" + s_.substr(pos_) + "\"");
-  }
-
- private:
-  [[noreturn]] void fail(const std::string& what) const {
-    throw std::runtime_error(what + " at column " + std::to_string(pos_ + 1));
-  }
-  const std::string& s_;
-  std::size_t pos_ = 0;
-};
-
-void parse_dbc_line(const std::string& line, Dbc& dbc) {
-  LineCursor c(line);
-  if (c.starts_with("BO_ ")) {
-    c.lit("BO_ ");
-    DbcMessage msg;
-    msg.id = static_cast<std::uint32_t>(c.integer());
-    c.lit(" ");
-    msg.name = c.word();
-    c.lit(": ");
-    msg.dlc = c.integer();
-    c.lit(" ");
-    msg.sender = c.word();
-    c.end();
-    dbc.messages.push_back(msg);
-  } else if (c.starts_with(" SG_ ")) {
-    if (dbc.messages.empty()) throw std::runtime_error("SG_ before any BO_");
-    c.lit(" SG_ ");
-    DbcSignal s;
-    s.name = c.word();
-    c.lit(" : ");
-    s.start = c.integer();
-    c.lit("|");
-    s.length = c.integer();
-    c.lit("@");
-    s.byte_order = std::string(1, c.one_of("01"));
-    s.sign = std::string(1, c.one_of("+-"));
-    c.lit(" (");
-    s.factor = c.number();
-    c.lit(",");
-    s.offset = c.number();
-    c.lit(") [");
-    s.min = c.number();
-    c.lit("|");
-    s.max = c.number();
-    c.lit("] ");
-    s.unit = c.quoted();
-    c.lit(" ");
-    s.receivers.push_back(c.word());
-    while (!c.at_end()) {
-      c.lit(",");
-      s.receivers.push_back(c.word());
-    }
-    dbc.messages.back().signals.push_back(s);
-  } else if (c.starts_with("CM_ BO_ ")) {
-    c.lit("CM_ BO_ ");
-    const auto id = static_cast<std::uint32_t>(c.integer());
-    c.lit(" ");
-    dbc.message_comments[id] = c.quoted();
-    c.lit(";");
-    c.end();
-  } else if (c.starts_with("CM_ SG_ ")) {
-    c.lit("CM_ SG_ ");
-    const auto id = static_cast<std::uint32_t>(c.integer());
-    c.lit(" ");
-    const std::string sig = c.word();
-    c.lit(" ");
-    dbc.signal_comments[{id, sig}] = c.quoted();
-    c.lit(";");
-    c.end();
-  } else if (c.starts_with("CM_ ")) {  // the file's and the nodes' comments
-    c.lit("CM_ ");
-    if (c.starts_with("BU_ ")) {
-      c.lit("BU_ ");
-      c.word();
-      c.lit(" ");
-    }
-    c.quoted();
-    c.lit(";");
-    c.end();
-  } else if (c.starts_with("BA_DEF_ ")) {
-    c.lit("BA_DEF_ BO_ \"GenMsgCycleTime\" INT 0 65535;");
-    c.end();
-    dbc.cycle_time_defined = true;
-  } else if (c.starts_with("BA_DEF_DEF_ ")) {
-    c.lit("BA_DEF_DEF_ \"GenMsgCycleTime\" 0;");
-    c.end();
-  } else if (c.starts_with("BA_ ")) {
-    c.lit("BA_ \"GenMsgCycleTime\" BO_ ");
-    const auto id = static_cast<std::uint32_t>(c.integer());
-    c.lit(" ");
-    dbc.cycle_ms[id] = c.integer();
-    c.lit(";");
-    c.end();
-  } else if (c.starts_with("VAL_ ")) {
-    c.lit("VAL_ ");
-    c.integer();
-    c.lit(" ");
-    auto& table = dbc.value_tables[c.word()];
-    c.lit(" ");
-    while (!c.starts_with(";")) {
-      const int raw = c.integer();
-      c.lit(" ");
-      table[raw] = c.quoted();
-      c.lit(" ");
-    }
-    c.lit(";");
-    c.end();
-  } else if (c.starts_with("BU_:")) {
-    c.lit("BU_:");
-    while (!c.at_end()) {
-      c.lit(" ");
-      dbc.nodes.push_back(c.word());
-    }
-  } else if (c.starts_with("VERSION ")) {
-    c.lit("VERSION ");
-    c.quoted();
-    c.end();
-  } else if (c.starts_with("\t")) {  // the NS_ block's entries
-    c.lit("\t");
-    c.word();
-    c.end();
-  } else if (line != "NS_ :" && line != "BS_:") {
-    throw std::runtime_error("no statement this test knows");
-  }
-}
-
-// Just enough of the DBC grammar for the file we write: every line must be
-// one of its statements, so a typo is an error, not a skipped line.
-Dbc parse_dbc(const std::string& text) {
-  Dbc dbc;
-  std::istringstream in(text);
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    try {
-      parse_dbc_line(line, dbc);
-    } catch (const std::runtime_error& e) {
-      dbc.errors.push_back("line " + std::to_string(number) + ": " + e.what() + ": " + line);
-    }
-  }
-  return dbc;
-}
-
-const char* sender_name(Sender s) { return s == Sender::kPlant ? "Plant" : "Firmware"; }
-const char* receiver_name(Sender s) { return s == Sender::kPlant ? "Firmware" : "Plant"; }
-
-std::string physical(std::int64_t raw, const char* factor) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.6f", static_cast<double>(raw) * std::stod(factor));
-  return b;
-}
-
-// Every way the DBC differs from kMessages, one line each (empty: equal).
-std::vector<std::string> dbc_differences(const Dbc& dbc) {
-  std::vector<std::string> diff = dbc.errors;
-  auto check = [&](bool ok, const std::string& what) {
-    if (!ok) diff.push_back(what);
-    return ok;
-  };
-  check(dbc.nodes == std::vector<std::string>{"Plant", "Firmware"}, "BU_ must list Plant Firmware");
-  check(dbc.messages.size() == kMessageCount,
-        std::to_string(dbc.messages.size()) + " BO_ for " + std::to_string(kMessageCount) + " kMessages entries");
-  for (const MessageSpec& spec : kMessages) {
-    const std::uint32_t id = frame_id(spec.type, 0);
-    const std::string msg_name = spec.name;
-    const auto it =
-        std::find_if(dbc.messages.begin(), dbc.messages.end(), [&](const DbcMessage& d) { return d.id == id; });
-    if (!check(it != dbc.messages.end(), "no BO_ " + std::to_string(id) + " (" + msg_name + ")")) continue;
-    const DbcMessage& msg = *it;
-    check(msg.name == spec.name, "BO_ " + std::to_string(id) + " is " + msg.name + ", not " + msg_name);
-    check(msg.dlc == spec.length, msg_name + ": DLC " + std::to_string(msg.dlc));
-    check(msg.sender == sender_name(spec.sender), msg_name + ": sender " + msg.sender);
-    if (!check(msg.signals.size() == spec.signal_count, msg_name + ": " + std::to_string(msg.signals.size()) +
-                                                            " signals, the table has " +
-                                                            std::to_string(spec.signal_count))) {
-      continue;
-    }
-    for (int i = 0; i < spec.signal_count; ++i) {
-      const SignalSpec& s = spec.signals[i];
-      const DbcSignal& d = msg.signals[i];
-      const std::string where = msg_name + "." + s.name + ": ";
-      check(d.name == s.name, where + "signal " + std::to_string(i) + " is " + d.name);
-      check(d.start == s.start_bit, where + "start bit " + std::to_string(d.start));
-      check(d.length == s.length, where + "length " + std::to_string(d.length));
-      check(d.byte_order == "1", where + "not little-endian (@1)");
-      check(d.sign == (s.is_signed ? "-" : "+"), where + "sign " + d.sign);
-      check(d.factor == s.factor, where + "factor " + d.factor + ", the table has " + s.factor);
-      check(d.offset == "0", where + "offset " + d.offset);
-      check(d.unit == s.unit, where + "unit \"" + d.unit + "\"");
-      const std::int64_t raw_min = s.is_signed ? -(std::int64_t{1} << (s.length - 1)) : 0;
-      const std::int64_t raw_max =
-          s.is_signed ? (std::int64_t{1} << (s.length - 1)) - 1 : (std::int64_t{1} << s.length) - 1;
-      check(physical(raw_min, s.factor) == physical(1, d.min.c_str()),
-            where + "min " + d.min + " is not the raw minimum times the factor");
-      check(physical(raw_max, s.factor) == physical(1, d.max.c_str()),
-            where + "max " + d.max + " is not the raw maximum times the factor");
-      check(d.receivers == std::vector<std::string>{receiver_name(spec.sender)}, where + "receivers");
-    }
-    std::string comment = spec.comment;
-    std::replace(comment.begin(), comment.end(), '"', '\'');  // DBC strings hold no double quote
-    const auto c = dbc.message_comments.find(id);
-    check(c != dbc.message_comments.end() && c->second == comment,
-          msg_name + ": CM_ BO_ must be the table's comment: " + comment);
-    const auto t = dbc.cycle_ms.find(id);
-    if (spec.cycle_ms > 0) {
-      check(t != dbc.cycle_ms.end() && t->second == spec.cycle_ms,
-            msg_name + ": GenMsgCycleTime must be " + std::to_string(spec.cycle_ms));
-    } else {
-      check(t == dbc.cycle_ms.end(), msg_name + " is event-driven: no GenMsgCycleTime (default 0)");
-    }
-  }
-  check(dbc.cycle_time_defined, "no BA_DEF_ GenMsgCycleTime");
-  for (const auto& [id, ms] : dbc.cycle_ms) {
-    const MessageSpec* spec = find_message(static_cast<std::uint8_t>(id >> 4));
-    check(spec != nullptr && (id & 0x0FU) == 0, "GenMsgCycleTime for unknown message " + std::to_string(id));
-  }
-  for (const auto& [key, text] : dbc.signal_comments) {
-    const MessageSpec* spec = find_message(static_cast<std::uint8_t>(key.first >> 4));
-    const bool known = spec != nullptr && (key.first & 0x0FU) == 0 &&
-                       std::any_of(spec->signals, spec->signals + spec->signal_count,
-                                   [&](const SignalSpec& s) { return key.second == s.name; });
-    check(known, "CM_ SG_ for unknown signal " + std::to_string(key.first) + " " + key.second);
-    check(!text.empty(), "empty CM_ SG_ for " + key.second);
-  }
-  return diff;
-}
-
-TEST(CanDbc, EveryMessageAndSignalEqualsTheTableAndNothingIsExtra) {
-  for (const std::string& d : dbc_differences(parse_dbc(read_text(DSARL_DBC_PATH))))
-    ADD_FAILURE() << DSARL_DBC_PATH << ": " << d;
-}
-
-TEST(CanDbc, TheComparisonCatchesEachKindOfDrift) {
-  const std::string text = read_text(DSARL_DBC_PATH);
-  struct Mutation {
-    std::string from, to, mention;
-  };
-  const Mutation mutations[] = {
-      {" SG_ HumanVx : 32|12@1- (0.005,0)", " SG_ HumanVx : 32|12@1- (0.004,0)", "HumanTrack.HumanVx: factor 0.004"},
-      {" SG_ HumanVy : 44|12@1-", " SG_ HumanVy : 44|12@1+", "HumanTrack.HumanVy: sign +"},
-      {" SG_ CmdMode : 52|4@1+", " SG_ CmdMode : 51|4@1+", "VelocityCommand.CmdMode: start bit 51"},
-      {" SG_ CmdCrc : 56|8@1+ (1,0) [0|255] \"\" Plant\n", "", "VelocityCommand: 6 signals"},
-      {"[-10.24|10.235] \"m/s\" Firmware\n SG_ HumanVy", "[-10.24|10.24] \"m/s\" Firmware\n SG_ HumanVy", "max 10.24"},
-      {"\"m/s\" Plant", "\"mm/s\" Plant", "unit \"mm/s\""},
-      {"BO_ 48 FirmwareStatus: 8 Firmware", "BO_ 48 FirmwareStatus: 8 Plant", "FirmwareStatus: sender Plant"},
-      {"BO_ 64 RejectCounters: 8 Firmware", "BO_ 64 RejectCounters: 6 Firmware", "RejectCounters: DLC 6"},
-      {"BA_ \"GenMsgCycleTime\" BO_ 48 250;", "BA_ \"GenMsgCycleTime\" BO_ 48 100;", "FirmwareStatus: GenMsgCycleTime"},
-      {"BU_: Plant Firmware\n", "BU_: Plant Firmware\n\nBO_ 1792 Extra: 8 Plant\n", "10 BO_ for 9"},
-  };
-  for (const Mutation& m : mutations) {
-    const std::size_t at = text.find(m.from);
-    ASSERT_NE(at, std::string::npos) << m.from;
-    std::string mutated = text;
-    mutated.replace(at, m.from.size(), m.to);
-    const std::vector<std::string> diff = dbc_differences(parse_dbc(mutated));
-    EXPECT_TRUE(std::any_of(diff.begin(), diff.end(),
-                            [&](const std::string& d) { return d.find(m.mention) != std::string::npos; }))
-        << "changing \"" << m.from << "\" should report \"" << m.mention << "\"; reported " << diff.size()
-        << " differences" << (diff.empty() ? std::string() : ", first: " + diff.front());
-  }
-}
-
-TEST(CanDbc, ValueTablesEqualTheEnumerations) {
-  const Dbc dbc = parse_dbc(read_text(DSARL_DBC_PATH));
-  const std::map<int, std::string> modes = {{static_cast<int>(CommandMode::kPolicy), "policy"},
-                                            {static_cast<int>(CommandMode::kSafeStop), "safe_stop"},
-                                            {static_cast<int>(CommandMode::kFault), "fault"},
-                                            {static_cast<int>(CommandMode::kIdle), "idle"}};
-  const std::map<int, std::string> states = {{static_cast<int>(FirmwareState::kBoot), "boot"},
-                                             {static_cast<int>(FirmwareState::kWaitForGoal), "wait_for_goal"},
-                                             {static_cast<int>(FirmwareState::kRun), "run"},
-                                             {static_cast<int>(FirmwareState::kSafeStop), "safe_stop"},
-                                             {static_cast<int>(FirmwareState::kFault), "fault"}};
-  ASSERT_EQ(dbc.value_tables.size(), 3u);
-  EXPECT_EQ(dbc.value_tables.at("CmdMode"), modes);
-  EXPECT_EQ(dbc.value_tables.at("FwState"), states);
-  EXPECT_EQ(dbc.value_tables.at("CmdAction"), (std::map<int, std::string>{{kNoAction, "none"}}));
-  // decode_command accepts exactly the listed modes, decode_status the listed states.
-  for (int mode = 0; mode < 16; ++mode) {
-    VelocityCommand out{};
-    EXPECT_EQ(decode_command(command_with(0, static_cast<std::uint8_t>(mode)), out) == DecodeError::kOk,
-              modes.count(mode) == 1)
-        << mode;
-  }
-  for (int state = 0; state < 256; ++state) {
-    Frame f = encode_status(0, FirmwareStatus{});
-    f.data[0] = static_cast<std::uint8_t>(state);
-    FirmwareStatus st{};
-    EXPECT_EQ(decode_status(f, st) == DecodeError::kOk, states.count(state) == 1) << state;
-  }
-}
-
-TEST(CanDbc, TheParserRefusesWhatItDoesNotKnow) {
-  // The drift test is only as good as its parser: a mangled line is an error.
-  const Dbc bad = parse_dbc(
-      "BO_ 16 Reset: 8 Plant\n SG_ ResetMagic : 0|32@1+ (1,0) [0|4294967295] \"\" Firmware\n"
-      " SG_ Broken : 0|32@1+ (1;0) [0|1] \"\" Firmware\nFOO_ 1 2\n"
-      "BO_ 32 VelocityCommand: 8 Firmware extra\nVAL_ 32 CmdMode 0 \"policy\"\n");
-  EXPECT_EQ(bad.errors.size(), 4u);
-  for (const std::string& e : bad.errors) EXPECT_NE(e.find("line "), std::string::npos) << e;
-  ASSERT_EQ(bad.messages.size(), 1u);
-  EXPECT_EQ(bad.messages[0].signals.size(), 1u);
-}
-
 // ---------------------------------------------------- PROTOCOL.md drift --
 
 struct DocExample {
@@ -939,7 +557,7 @@ std::vector<DocExample> doc_examples() {
 }
 
 TEST(CanDoc, CansendExamplesAreTheEncodersOutput) {
-  const std::string doc = read_text(DSARL_PROTOCOL_MD_PATH);
+  const std::string doc = dsarl::can::test::read_text(DSARL_PROTOCOL_MD_PATH);
   std::set<std::string> expected;
   for (const DocExample& e : doc_examples()) {
     const std::string line = "cansend can0 " + dsarl::sim::format_candump_frame(e.frame);
@@ -955,7 +573,7 @@ TEST(CanDoc, CansendExamplesAreTheEncodersOutput) {
 }
 
 TEST(CanDoc, EveryMessageAndSignalIsDescribed) {
-  const std::string doc = read_text(DSARL_PROTOCOL_MD_PATH);
+  const std::string doc = dsarl::can::test::read_text(DSARL_PROTOCOL_MD_PATH);
   for (const MessageSpec& m : kMessages) {
     char id[16];
     std::snprintf(id, sizeof id, "0x%03X", static_cast<unsigned>(frame_id(m.type, 0)));
@@ -969,7 +587,7 @@ TEST(CanDoc, EveryMessageAndSignalIsDescribed) {
 
 TEST(CanDoc, BusLoadFiguresFollowFromTheFrameCounts) {
   // can-utils canframelen, worst-case stuffing, 11-bit ID: 55 + 10 * len bits.
-  const std::string doc = read_text(DSARL_PROTOCOL_MD_PATH);
+  const std::string doc = dsarl::can::test::read_text(DSARL_PROTOCOL_MD_PATH);
   static Frame frames[kMaxSnapshotHumans + 4];
   for (int humans : {5, 32}) {
     const int n = encode_snapshot(0, make_snapshot(humans), false, frames, kMaxSnapshotHumans + 4);

@@ -25,6 +25,7 @@ Subcommand add_train(CLI::App& dsarl);
 Subcommand add_slim_checkpoint(CLI::App& dsarl);
 Subcommand add_import_crowdnav(CLI::App& dsarl);
 Subcommand add_decode(CLI::App& dsarl);
+Subcommand add_dbc(CLI::App& dsarl);
 
 // Before parsing: `dsarl train` re-executes itself without ASLR (train.cpp).
 void reexec_for_training(int argc, char** argv);

@@ -71,6 +71,20 @@ constexpr std::uint8_t type_of(std::uint32_t id) { return static_cast<std::uint8
 
 enum class Sender : std::uint8_t { kPlant, kFirmware };
 
+// A named raw value of an enumerated signal (DBC VAL_).
+struct ValueName {
+  std::uint32_t raw;
+  const char* name;
+};
+
+// The legal raw values of a signal that carries less than its bit field:
+// DBC [min|max] is this range times the factor. kWholeField: all of them.
+struct RawRange {
+  std::int64_t min;
+  std::int64_t max;
+};
+inline constexpr RawRange kWholeField = {1, 0};  // empty: "the field's own range"
+
 // A signal: little-endian (DBC @1) bit field. physical = raw * factor.
 struct SignalSpec {
   const char* name;
@@ -79,7 +93,19 @@ struct SignalSpec {
   bool is_signed;
   const char* factor;  // as written in the DBC
   const char* unit;
+  RawRange legal = kWholeField;
+  const ValueName* values = nullptr;  // value table, or none
+  std::uint8_t value_count = 0;
+  const char* comment = nullptr;  // DBC CM_ SG_, or none
 };
+
+// The raw range a signal's bit field can carry.
+constexpr RawRange field_range(const SignalSpec& s) {
+  return s.is_signed ? RawRange{-(std::int64_t{1} << (s.length - 1)), (std::int64_t{1} << (s.length - 1)) - 1}
+                     : RawRange{0, (std::int64_t{1} << s.length) - 1};
+}
+// What a sender may put in it: the legal range, or the whole field.
+constexpr RawRange legal_range(const SignalSpec& s) { return s.legal.min <= s.legal.max ? s.legal : field_range(s); }
 
 struct MessageSpec {
   const char* name;
@@ -101,22 +127,83 @@ inline constexpr std::int32_t kRobotRadiusUnitsPerM = 1000;    // 1 mm
 inline constexpr std::int32_t kHumanRadiusUnitsPerM = 100;     // 1 cm
 inline constexpr std::int32_t kDecisionTimeUnitUs = 10;        // status: 10 us
 
+// Value tables of the enumerated signals. The enumerations they name
+// (CommandMode, FirmwareState, the kFault* bits) are below; a test holds
+// them equal.
+inline constexpr ValueName kCmdActionValues[] = {{255, "none"}};
+inline constexpr ValueName kCmdModeValues[] = {{0, "policy"}, {1, "safe_stop"}, {2, "fault"}, {3, "idle"}};
+inline constexpr ValueName kFwStateValues[] = {
+    {0, "boot"}, {1, "wait_for_goal"}, {2, "run"}, {3, "safe_stop"}, {4, "fault"}};
+// FwFaults is a set of 4 flags; the table names every combination, so a
+// DBC tool shows any legal value by name.
+inline constexpr ValueName kFwFaultsValues[] = {
+    {0x0, "none"},
+    {0x1, "bus_off"},
+    {0x2, "error_passive"},
+    {0x3, "bus_off+error_passive"},
+    {0x4, "bus_error"},
+    {0x5, "bus_off+bus_error"},
+    {0x6, "error_passive+bus_error"},
+    {0x7, "bus_off+error_passive+bus_error"},
+    {0x8, "tx_failure"},
+    {0x9, "bus_off+tx_failure"},
+    {0xA, "error_passive+tx_failure"},
+    {0xB, "bus_off+error_passive+tx_failure"},
+    {0xC, "bus_error+tx_failure"},
+    {0xD, "bus_off+bus_error+tx_failure"},
+    {0xE, "error_passive+bus_error+tx_failure"},
+    {0xF, "bus_off+error_passive+bus_error+tx_failure"},
+};
+template <std::size_t N>
+constexpr std::uint8_t count_of(const ValueName (&)[N]) {
+  return static_cast<std::uint8_t>(N);
+}
+
+inline constexpr const char* kCrc8Comment =
+    "CRC-8/SAE-J1850 (poly 0x1D, init 0xFF, xorout 0xFF) over the ID as 2 bytes little-endian, then bytes 0..6.";
+inline constexpr RawRange kCommandVelocityRange = {-32767, 32767};  // q16_to_velocity_units saturates symmetrically
+
 inline constexpr SignalSpec kResetSignals[] = {
-    {"ResetMagic", 0, 32, false, "1", ""},
-    {"ResetCrc", 56, 8, false, "1", ""},
+    {"ResetMagic",
+     0,
+     32,
+     false,
+     "1",
+     "",
+     {0x21545352, 0x21545352},
+     nullptr,
+     0,
+     "Must be 0x21545352; bytes 4..6 must be zero."},
+    {"ResetCrc", 56, 8, false, "1", "", kWholeField, nullptr, 0, kCrc8Comment},
 };
 inline constexpr SignalSpec kVelocityCommandSignals[] = {
-    {"CmdVx", 0, 16, true, "0.001", "m/s"}, {"CmdVy", 16, 16, true, "0.001", "m/s"},
-    {"CmdAction", 32, 8, false, "1", ""},   {"CmdSequenceEcho", 40, 8, false, "1", ""},
-    {"CmdCounter", 48, 4, false, "1", ""},  {"CmdMode", 52, 4, false, "1", ""},
-    {"CmdCrc", 56, 8, false, "1", ""},
+    {"CmdVx", 0, 16, true, "0.001", "m/s", kCommandVelocityRange},
+    {"CmdVy", 16, 16, true, "0.001", "m/s", kCommandVelocityRange},
+    {"CmdAction", 32, 8, false, "1", "", kWholeField, kCmdActionValues, count_of(kCmdActionValues),
+     "Index into the policy's action table; 255 = no action (safe-stop, fault, idle)."},
+    {"CmdSequenceEcho", 40, 8, false, "1", "", kWholeField, nullptr, 0,
+     "Low byte of the SnapSequence this command answers; 0 when none."},
+    {"CmdCounter", 48, 4, false, "1", "", {0, 14}, nullptr, 0, "Rolling 0..14, +1 per command; 15 is never sent."},
+    {"CmdMode", 52, 4, false, "1", "", {0, 3}, kCmdModeValues, count_of(kCmdModeValues)},
+    {"CmdCrc", 56, 8, false, "1", "", kWholeField, nullptr, 0, kCrc8Comment},
 };
 inline constexpr SignalSpec kFirmwareStatusSignals[] = {
-    {"FwState", 0, 8, false, "1", ""},
-    {"FwFaults", 8, 8, false, "1", ""},
-    {"FwDecisionTime", 16, 16, false, "10", "us"},
-    {"FwDeadlineMisses", 32, 8, false, "1", ""},
-    {"FwRejectedSnapshots", 40, 16, false, "1", ""},
+    {"FwState", 0, 8, false, "1", "", {0, 4}, kFwStateValues, count_of(kFwStateValues)},
+    {"FwFaults",
+     8,
+     8,
+     false,
+     "1",
+     "",
+     {0, 15},
+     kFwFaultsValues,
+     count_of(kFwFaultsValues),
+     "Bit 0 bus-off, bit 1 error-passive, bit 2 bus error, bit 3 transmit failure (bits 0..2 latched until Reset)."},
+    {"FwDecisionTime", 16, 16, false, "10", "us", kWholeField, nullptr, 0,
+     "Time of the last decision, saturating at 655350 us."},
+    {"FwDeadlineMisses", 32, 8, false, "1", "", kWholeField, nullptr, 0,
+     "Periods whose decision was late, saturating at 255."},
+    {"FwRejectedSnapshots", 40, 16, false, "1", "", kWholeField, nullptr, 0, "All refused snapshots, wraps at 65536."},
     {"FwCounter", 56, 8, false, "1", ""},
 };
 inline constexpr SignalSpec kRejectCountersSignals[] = {
@@ -140,15 +227,24 @@ inline constexpr SignalSpec kRobotParamsSignals[] = {
     {"RobotRadius", 0, 16, false, "0.001", "m"},
     {"RobotVPref", 16, 16, false, "0.001", "m/s"},
 };
+inline constexpr const char* kHumanVelocityComment = "12-bit signed: raw -2048..2047.";
 inline constexpr SignalSpec kHumanTrackSignals[] = {
-    {"HumanPx", 0, 16, true, "0.002", "m"},     {"HumanPy", 16, 16, true, "0.002", "m"},
-    {"HumanVx", 32, 12, true, "0.005", "m/s"},  {"HumanVy", 44, 12, true, "0.005", "m/s"},
+    {"HumanPx", 0, 16, true, "0.002", "m"},
+    {"HumanPy", 16, 16, true, "0.002", "m"},
+    {"HumanVx", 32, 12, true, "0.005", "m/s", kWholeField, nullptr, 0, kHumanVelocityComment},
+    {"HumanVy", 44, 12, true, "0.005", "m/s", kWholeField, nullptr, 0, kHumanVelocityComment},
     {"HumanRadius", 56, 8, false, "0.01", "m"},
 };
 inline constexpr SignalSpec kSnapshotCommitSignals[] = {
-    {"SnapSequence", 0, 16, false, "1", ""}, {"SnapHumanCount", 16, 8, false, "1", ""},
-    {"SnapFlags", 24, 8, false, "1", ""},    {"SnapTimestamp", 32, 16, false, "1", "ms"},
-    {"SnapCrc", 48, 16, false, "1", ""},
+    {"SnapSequence", 0, 16, false, "1", "", kWholeField, nullptr, 0,
+     "Must be newer than the last accepted snapshot (1..32767 ahead, mod 65536)."},
+    {"SnapHumanCount", 16, 8, false, "1", "", {0, 64}, nullptr, 0, "HumanTrack records in this snapshot (0..64)."},
+    {"SnapFlags", 24, 8, false, "1", "", {0, 0}, nullptr, 0, "Reserved, 0."},
+    {"SnapTimestamp", 32, 16, false, "1", "ms", kWholeField, nullptr, 0,
+     "Plant clock at measurement, wraps at 65.536 s."},
+    {"SnapCrc", 48, 16, false, "1", "", kWholeField, nullptr, 0,
+     "CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, xorout 0) over every record's 8 bytes in snapshot order, then "
+     "bytes 0..5 of this frame."},
 };
 
 template <std::size_t N>
@@ -315,6 +411,17 @@ inline constexpr std::uint8_t kFaultBusOff = 0x01;
 inline constexpr std::uint8_t kFaultErrorPassive = 0x02;
 inline constexpr std::uint8_t kFaultBusError = 0x04;   // other error frames / transport errors
 inline constexpr std::uint8_t kFaultTxFailure = 0x08;  // send failed (not latched: reported)
+
+// The value tables in kMessages name these enumerations: one definition.
+static_assert(kCmdActionValues[0].raw == kNoAction);
+static_assert(kCmdModeValues[static_cast<int>(CommandMode::kIdle)].raw ==
+                  static_cast<std::uint32_t>(CommandMode::kIdle) &&
+              count_of(kCmdModeValues) == static_cast<int>(CommandMode::kIdle) + 1);
+static_assert(count_of(kFwStateValues) == static_cast<int>(FirmwareState::kFault) + 1 &&
+              kFwStateValues[static_cast<int>(FirmwareState::kFault)].raw ==
+                  static_cast<std::uint32_t>(FirmwareState::kFault));
+static_assert(count_of(kFwFaultsValues) == (kFaultBusOff | kFaultErrorPassive | kFaultBusError | kFaultTxFailure) + 1);
+static_assert(kVelocityCommandSignals[4].legal.max == kCounterModulo - 1);
 
 struct FirmwareStatus {
   FirmwareState state;
@@ -516,6 +623,7 @@ constexpr bool is_valid_reset(const Frame& f) {
 // (the commit's count is 8 bits; more than the firmware's capacity keeps the
 // nearest, see firmware_core.hpp).
 inline constexpr int kMaxSnapshotHumans = 64;
+static_assert(kSnapshotCommitSignals[1].legal.max == kMaxSnapshotHumans, "SnapHumanCount's legal range");
 
 struct Snapshot {
   RobotMotionRecord motion;
