@@ -468,6 +468,47 @@ TEST(CliTrain, TablesPrintOursBesideThePapersRows) {
   EXPECT_NE(r.output.find(unwritable + ": cannot open for writing"), std::string::npos) << r.output;
 }
 
+// A narrow network (what fits a microcontroller's period): the widths reach
+// the weights file, a resume must ask for the same widths, the codegen
+// builds a kernel of those widths, and bad widths are usage errors naming the option.
+TEST(CliTrain, LayerWidthsMakeANarrowNetwork) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny_narrow.json")
+      << R"({"il_episodes": 4, "il_epochs": 2, "rl_episodes": 4, "train_batches": 2, "batch_size": 20,)"
+      << R"( "val_cases": 0, "checkpoint_interval": 2, "capacity": 300})";
+  const std::string narrow =
+      "train --policy dsarl --quiet --mlp1 24,16 --mlp2 16,16 --attention 16,8,1 "
+      "--attention2 16,8,1 --mlp3 32,1 --schedule " +
+      (dir / "tiny_narrow.json").string() + " --out " + (dir / "narrow.json").string();
+  CliRun r = run(narrow + " --stop-at-episode 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(narrow + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "narrow.json");
+  const nlohmann::json arch = nlohmann::json::parse(in)["architecture"];
+  EXPECT_EQ(arch["mlp1"], nlohmann::json({24, 16}));
+  EXPECT_EQ(arch["attention2"], nlohmann::json({16, 8, 1}));
+  EXPECT_EQ(arch["mlp3"], nlohmann::json({32, 1}));
+  // The checkpoint records the widths: resuming with the paper's network is refused.
+  const std::string other = "train --policy dsarl --quiet --resume --schedule " + (dir / "tiny_narrow.json").string() +
+                            " --out " + (dir / "narrow.json").string();
+  r = run(other);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("was made with other options"), std::string::npos) << r.output;
+  r = run("codegen " + (dir / "narrow.json").string() + " --out " + (dir / "kernel").string() +
+          " --name narrow_q16 --precision q16 --max-humans 5 --calibration-episodes 2 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "kernel" / "narrow_q16.cpp"));
+
+  const std::string out = " --out " + (dir / "x.json").string();
+  expect_usage_error("train --policy dsarl --mlp1 48,32 --mlp2 32,16" + out, "--mlp2: DSARL averages");
+  expect_usage_error("train --policy dsarl --mlp3 5,3" + out, "--mlp3: the last layer must have width 1");
+  expect_usage_error("train --policy sarl --attention2 8,1" + out, "--attention2: SARL has no second attention");
+  expect_usage_error("train --policy cadrl --mlp1 8" + out, "sarl and dsarl only");
+  expect_usage_error("train --policy dsarl --mlp1 0,8" + out, "--mlp1");
+  expect_usage_error("train --init-weights " + (dir / "narrow.json").string() + " --mlp1 8,8" + out, "drop --mlp1");
+}
+
 TEST(CliTrain, BadScheduleIsAUsageError) {
   const auto dir = temp_dir();
   std::ofstream(dir / "bad_schedule.json") << R"({"il_epocs": 3})";

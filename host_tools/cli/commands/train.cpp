@@ -9,6 +9,8 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -32,12 +34,14 @@ struct TrainArgs {
   bool resume = false, stop = false, quiet = false, no_map = false, keep_best = false;
   int threads = 1, stop_at = 0;
   double max_minutes = 0.0;
+  std::vector<int> mlp1, mlp2, attention, attention2, mlp3;
 };
 
 #ifdef DSARL_HAVE_TORCH
 // --init-weights: the network, actions and (unless given) lookahead and world are the file's.
 void start_from_weights(const TrainArgs& a, const CLI::App* cmd, trainer::TrainOptions& to) {
-  for (const char* fixed : {"--policy", "--stop-action", "--no-local-map"}) {
+  for (const char* fixed :
+       {"--policy", "--stop-action", "--no-local-map", "--mlp1", "--mlp2", "--attention", "--attention2", "--mlp3"}) {
     if (cmd->count(fixed) > 0) {
       throw std::invalid_argument(std::string("--init-weights: the network and actions come from ") + a.init +
                                   "; drop " + fixed);
@@ -62,6 +66,7 @@ trainer::TrainOptions train_options(const TrainArgs& a, const CLI::App* cmd) {
   to.env = build_world(a.world, cmd);
   to.actions.include_stop = a.stop;
   to.lookahead = model::parse_lookahead(a.lookahead, "--lookahead");
+  to.widths = {a.mlp1, a.mlp2, a.attention, a.attention2, a.mlp3};
   if (!a.init.empty()) start_from_weights(a, cmd, to);
   if (!a.schedule.empty()) {
     std::ifstream in(a.schedule);
@@ -139,6 +144,20 @@ Subcommand add_train(CLI::App& dsarl) {
       ->capture_default_str();
   cmd->add_flag("--stop-action", a->stop, "add CrowdNav's zero action (81 actions instead of the paper's 80)");
   cmd->add_flag("--no-local-map", a->no_map, "SARL without the human-human local map (CrowdNav's plain SARL)");
+  // A narrow network is what fits a microcontroller's control period.
+  struct WidthOption {
+    const char* name;
+    std::vector<int>* field;
+    const char* help;
+  };
+  const WidthOption widths[] = {
+      {"--mlp1", &a->mlp1, "sarl/dsarl: widths of mlp1, comma-separated (default 150,100)"},
+      {"--mlp2", &a->mlp2, "sarl/dsarl: widths of mlp2 (default 100,50; dsarl 100,100, ending like mlp1)"},
+      {"--attention", &a->attention, "sarl/dsarl: widths of the attention MLP, ending in 1 (default 100,100,1)"},
+      {"--attention2", &a->attention2, "dsarl: widths of the robot-to-crowd attention MLP (default 100,100,1)"},
+      {"--mlp3", &a->mlp3, "sarl/dsarl: widths of the value MLP, ending in 1 (default 150,100,100,1)"}};
+  for (const WidthOption& w : widths)
+    cmd->add_option(w.name, *w.field, w.help)->delimiter(',')->check(CLI::Range(1, 4096));
   cmd->add_option("--checkpoint", a->checkpoint, "checkpoint file (default: OUT.ckpt)");
   cmd->add_flag("--resume", a->resume, "continue from the checkpoint");
   cmd->add_option("--threads", a->threads, "libtorch threads (1 is fastest at these matrix sizes on a 2-core machine)")

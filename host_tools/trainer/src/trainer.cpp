@@ -222,8 +222,34 @@ int train_cases_used(const model::Model& m, const std::string& label) {
 }
 
 // A random network, or (fine-tuning) the given one, checked against the options.
+// The network the options ask for: the paper's widths, or the given ones.
+model::Architecture architecture_of(const TrainOptions& o) {
+  model::Architecture arch = model::default_architecture(o.policy, o.with_local_map);
+  if (!o.widths.any()) return arch;
+  if (o.policy != model::PolicyKind::kSarl && o.policy != model::PolicyKind::kDsarl)
+    throw ConfigError("layer widths (--mlp1 ... --mlp3) are options of sarl and dsarl only");
+  if (o.policy == model::PolicyKind::kSarl && !o.widths.attention2.empty())
+    throw ConfigError("--attention2: SARL has no second attention (dsarl only)");
+  const std::pair<const std::vector<int>*, std::vector<int>*> pairs[] = {{&o.widths.mlp1, &arch.mlp1},
+                                                                         {&o.widths.mlp2, &arch.mlp2},
+                                                                         {&o.widths.attention, &arch.attention},
+                                                                         {&o.widths.attention2, &arch.attention2},
+                                                                         {&o.widths.mlp3, &arch.mlp3}};
+  for (const auto& [given, field] : pairs) {
+    if (!given->empty()) *field = *given;
+  }
+  try {
+    model::expected_tensors(arch);
+  } catch (const model::ModelError& e) {  // "architecture.mlp2: ..." -> the option's name
+    std::string what = e.what();
+    if (what.rfind("architecture.", 0) == 0) what = "--" + what.substr(13);
+    throw ConfigError(what);
+  }
+  return arch;
+}
+
 model::Model initial_model(const TrainOptions& o) {
-  const model::Architecture arch = model::default_architecture(o.policy, o.with_local_map);
+  const model::Architecture arch = architecture_of(o);
   if (!o.init) return model::random_model(arch, o.actions, o.env, o.lookahead, o.seed);
   model::Model m = *o.init;
   if (m.arch.kind != o.policy) {
@@ -706,6 +732,13 @@ class Trainer {
               {"seed", o_.seed},
               {"schedule", to_json(s_)}};
     if (o_.init) j["init_weights"] = o_.init_label;  // absent otherwise, so older checkpoints still match
+    if (o_.widths.any()) {                           // likewise
+      j["widths"] = {{"mlp1", o_.widths.mlp1},
+                     {"mlp2", o_.widths.mlp2},
+                     {"attention", o_.widths.attention},
+                     {"attention2", o_.widths.attention2},
+                     {"mlp3", o_.widths.mlp3}};
+    }
     return j;
   }
 

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -39,9 +40,20 @@ struct Schedule {
 nlohmann::json to_json(const Schedule& s);
 Schedule schedule_from_json(const nlohmann::json& j, Schedule base = {});  // unknown keys/bad values: ConfigError
 
+// Layer widths of a SARL or DSARL network in place of the paper's
+// (model::default_architecture); an empty list keeps the default. A narrow
+// network is what fits a microcontroller's control period.
+struct LayerWidths {
+  std::vector<int> mlp1, mlp2, attention, attention2, mlp3;
+  bool any() const {
+    return !mlp1.empty() || !mlp2.empty() || !attention.empty() || !attention2.empty() || !mlp3.empty();
+  }
+};
+
 struct TrainOptions {
   model::PolicyKind policy = model::PolicyKind::kDsarl;
   bool with_local_map = true;  // SARL only
+  LayerWidths widths;          // SARL and DSARL only
   sim::WorldConfig env;
   ActionSpaceSpec actions;  // default: the paper's 80 actions
   model::LookaheadMode lookahead = model::LookaheadMode::kConstantVelocity;
