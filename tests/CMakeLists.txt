@@ -21,6 +21,11 @@ gtest_discover_tests(dsarl_unit_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 
 
 # The CAN protocol, candump logs and `dsarl decode`'s library; the drift tests
 # hold dsarl.dbc and PROTOCOL.md equal to the C++ table.
+add_executable(dsarl_study_tests unit/study_test.cpp)
+target_link_libraries(dsarl_study_tests PRIVATE dsarl_evaluation GTest::gtest_main)
+dsarl_warnings(dsarl_study_tests)
+gtest_discover_tests(dsarl_study_tests DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120 PROPERTIES LABELS unit)
+
 add_executable(dsarl_can_tests unit/can_protocol_test.cpp unit/candump_log_test.cpp unit/dbc_test.cpp)
 target_link_libraries(dsarl_can_tests PRIVATE dsarl_evaluation GTest::gtest_main)
 target_compile_definitions(dsarl_can_tests PRIVATE DSARL_DBC_PATH="${CMAKE_SOURCE_DIR}/dsarl.dbc"

@@ -17,7 +17,8 @@ add_executable(dsarl dsarl_main.cpp fil_command.cpp
   commands/slim_checkpoint.cpp
   commands/import_crowdnav.cpp
   commands/decode.cpp
-  commands/dbc.cpp)
+  commands/dbc.cpp
+  commands/study.cpp)
 target_include_directories(dsarl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dsarl PRIVATE dsarl_evaluation dsarl_codegen CLI11::CLI11)
 target_compile_definitions(dsarl PRIVATE DSARL_VERSION="${PROJECT_VERSION}")

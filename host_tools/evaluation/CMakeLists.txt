@@ -7,6 +7,7 @@ add_library(dsarl_evaluation
   src/decode.cpp
   src/eval.cpp
   src/fil.cpp
+  src/study.cpp
   src/progress.cpp
   src/tables.cpp
   src/text_file.cpp

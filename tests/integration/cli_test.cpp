@@ -149,6 +149,20 @@ TEST(Cli, SimWritesTrajectoryAndFigure) {
 
 // `dsarl decode` on a log our writer made: names, units, CRC verdicts, the
 // summary; --node filters; a malformed log fails in one line naming FILE:LINE.
+TEST(CliStudy, PrintsSeedRowsMeansAndAVerdict) {
+  const std::string w = std::string(DSARL_WEIGHTS_DIR) + "/";
+  const CliRun r = run("study --quiet --cases 3 --bootstrap 200 --method DSARL=" + w + "dsarl_invisible.json," + w +
+                       "dsarl_invisible.json --method SARL=" + w + "sarl_invisible.json");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| DSARL | 2 | "), std::string::npos) << r.output;  // mean ± sd over the two
+  EXPECT_NE(r.output.find("| SARL | " + w + "sarl_invisible.json | "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("DSARL against SARL, case by case"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("**Verdict:** "), std::string::npos) << r.output;
+  expect_usage_error("study --method DSARL", "--method: expected NAME=WEIGHTS");
+  expect_usage_error("study --method DSARL=/no/such.json", "cannot read /no/such.json");
+  expect_usage_error("study --method A=" + w + "sarl_invisible.json --bootstrap 5", "--bootstrap");
+}
+
 TEST(CliDecode, PrintsFramesWithUnitsAndASummary) {
   namespace can = dsarl::can;
   const std::string log = (temp_dir() / "bus.log").string();
