@@ -212,7 +212,10 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
   std::ofstream(dir / "tiny.json")
       << R"({"il_episodes": 30, "il_epochs": 5, "rl_episodes": 6, "train_batches": 3, "batch_size": 50,)"
       << R"( "val_cases": 2, "evaluation_interval": 3, "target_update_interval": 2, "checkpoint_interval": 2, "capacity": 3000})";
-  const std::string common = "train --policy dsarl --seed 5 --quiet --schedule " + (dir / "tiny.json").string();
+  const std::string common =
+      "train --policy dsarl --seed 5 --quiet --mlp1 32,16 --mlp2 16,16 --attention 16,1 "
+      "--attention2 16,1 --mlp3 32,1 --schedule " +
+      (dir / "tiny.json").string();
   CliRun r = run(common + " --out " + (dir / "whole.json").string());
   ASSERT_EQ(r.code, 0) << r.output;
   r = run(common + " --out " + (dir / "split.json").string() + " --stop-at-episode 3");
@@ -242,8 +245,12 @@ TEST(CliTrain, FineTuningStartsFromTheGivenWeights) {
   std::ofstream(dir / "ft_base.json")
       << R"({"il_episodes": 20, "il_epochs": 2, "rl_episodes": 2, "train_batches": 2, "batch_size": 50,)"
       << R"( "val_cases": 2, "evaluation_interval": 2, "capacity": 400})";
-  CliRun r = run("train --policy sarl --seed 3 --quiet --schedule " + (dir / "ft_base.json").string() + " --out " +
-                 (dir / "ft_a.json").string());
+  // A narrow SARL: the fine-tuning runs below inherit its widths, and every
+  // refill and validation episode is cheap under ASan.
+  CliRun r =
+      run("train --policy sarl --seed 3 --quiet --mlp1 32,16 --mlp2 16,16 --attention 16,1 --mlp3 32,1 "
+          "--schedule " +
+          (dir / "ft_base.json").string() + " --out " + (dir / "ft_a.json").string());
   ASSERT_EQ(r.code, 0) << r.output;
   auto load = [&](const char* name) {
     std::ifstream in(dir / name);

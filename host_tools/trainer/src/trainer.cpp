@@ -248,18 +248,16 @@ model::Architecture architecture_of(const TrainOptions& o) {
   return arch;
 }
 
+// Fine-tuning keeps the file's network, whatever its widths (the parser has
+// validated it); the widths options do not apply.
 model::Model initial_model(const TrainOptions& o) {
-  const model::Architecture arch = architecture_of(o);
-  if (!o.init) return model::random_model(arch, o.actions, o.env, o.lookahead, o.seed);
+  if (!o.init) return model::random_model(architecture_of(o), o.actions, o.env, o.lookahead, o.seed);
   model::Model m = *o.init;
   if (m.arch.kind != o.policy) {
     throw ConfigError("--init-weights: " + o.init_label + " is a " + model::to_string(m.arch.kind) + " network, not " +
                       model::to_string(o.policy));
   }
-  if (model::expected_tensors(m.arch) != model::expected_tensors(arch)) {
-    throw ConfigError("--init-weights: " + o.init_label + " has other layer sizes than dsarl train builds for " +
-                      model::to_string(o.policy));
-  }
+  if (o.widths.any()) throw ConfigError("--init-weights: the layer widths come from " + o.init_label);
   if (m.actions.speed_samples != o.actions.speed_samples || m.actions.rotation_samples != o.actions.rotation_samples ||
       m.actions.include_stop != o.actions.include_stop) {
     throw ConfigError("--init-weights: " + o.init_label + " has " + std::to_string(m.actions.count()) +
