@@ -251,5 +251,13 @@ foreach(t IN LISTS dsarl_named_tests)
   set_tests_properties(${t} PROPERTIES LABELS ${label})
 endforeach()
 
+# The long serial tests start first, so that the rest of the suite runs
+# beside them on the other core instead of after them (`ctest -j2`).
+foreach(t IN ITEMS slurm_sweep_requeue_resumes vcan_suite dbc_decodes_in_canmatrix)
+  if(TEST ${t})
+    set_tests_properties(${t} PROPERTIES COST 100000)
+  endif()
+endforeach()
+
 # The README's board snippet, compiled against the generated q16 kernel and run.
 add_subdirectory(docs)

@@ -13,6 +13,8 @@
 #        STAGE1_SCHEDULE, STAGE2_SCHEDULE, STAGE3_SCHEDULE  schedule files in
 #                    place of the recipe's (tests use tiny ones; a run made so
 #                    is not a recipe run)
+#        STAGE1_ARGS  more `dsarl train` options for stage 1, split on spaces
+#                    (tests: narrow layer widths; not a recipe run either)
 #
 # Exit codes: 0 all three stages done; 3 stopped early with a checkpoint
 # (rerun to continue); anything else is an error.
@@ -55,7 +57,8 @@ stage() {
 
 s1_schedule=()
 [[ -n ${STAGE1_SCHEDULE:-} ]] && s1_schedule=(--schedule "$STAGE1_SCHEDULE")
-stage s1 --policy "$policy" --setting invisible --reward "$reward" "${s1_schedule[@]}"
+read -r -a s1_args <<< "${STAGE1_ARGS:-}"
+stage s1 --policy "$policy" --setting invisible --reward "$reward" "${s1_schedule[@]}" "${s1_args[@]}"
 stage s2 --init-weights "$dir/s1.json" --schedule "${STAGE2_SCHEDULE:-$here/stage2_eps005.json}"
 stage s3 --init-weights "$dir/s2.json" --schedule "${STAGE3_SCHEDULE:-$here/stage3_eps002.json}"
 cp "$dir/s3.json" "$dir/final.json"

@@ -2,7 +2,7 @@
 """The generated DBCs in an outside tool: canmatrix (Debian's python3-canmatrix)
 decodes real bus traffic, and agrees with `dsarl decode` on every signal.
 
-For each (node, framing) below, `dsarl fil` runs one case over the in-process
+For each (node, framing) in RUNS, `dsarl fil` runs one case over the in-process
 bus and logs every frame; canmatrix loads `dsarl dbc --all-nodes [--fd]` and
 decodes each frame of the log, and the physical value and the value-table
 name of every signal must be what `dsarl decode` prints for that frame.
@@ -55,8 +55,11 @@ def check_run(node, fd):
     log = f"{work}/node{node}{'_fd' if fd else ''}.log"
     dbc = f"{work}/all{'_fd' if fd else ''}.dbc"
     subprocess.run([dsarl, "dbc", "--all-nodes", "--out", dbc] + (["--fd"] if fd else []), check=True)
+    # One case; the kernel values the nearest human only and calibrates on one
+    # episode (cheap under ASan); the snapshots still carry all five humans.
     subprocess.run([dsarl, "fil", "--policy", f"{src}/weights/sarl_invisible.json", "--cases", "1", "--node",
-                    str(node), "--log", log, "--quiet"] + (["--fd"] if fd else []), check=True, capture_output=True)
+                    str(node), "--max-humans", "1", "--calibration-episodes", "1", "--log", log, "--quiet"] +
+                   (["--fd"] if fd else []), check=True, capture_output=True)
     db = canmatrix.formats.loadp_flat(dbc)
     expected = decode_text(log)
     lines = [l for l in open(log) if l.strip()]

@@ -87,13 +87,16 @@ cat > "$tmp/s23.json" <<'J'
 {"rl_episodes": 4, "epsilon_start": 0.05, "epsilon_end": 0.05, "epsilon_decay": 1, "train_batches": 2, "batch_size": 20, "evaluation_interval": 2, "val_cases": 2, "checkpoint_interval": 2, "capacity": 300}
 J
 export STAGE1_SCHEDULE=$tmp/s1.json STAGE2_SCHEDULE=$tmp/s23.json STAGE3_SCHEDULE=$tmp/s23.json DSARL=$dsarl
+# Narrow networks: the same scheduling and resume, a fraction of the MACs under ASan.
+export STAGE1_ARGS="--mlp1 32,16 --mlp2 16,16 --attention 16,1 --mlp3 32,1"
 
 # The reference: the task to be interrupted, run to the end without Slurm.
 "$sweep/run_task.sh" sarl 7 "$tmp/ref" > "$tmp/log/ref.out" 2>&1 &
 ref_pid=$!
 
-# Both tasks SARL (the cheaper network): under ASan on a loaded 2-core machine a
-# DSARL task took over 10 minutes. A 60-minute limit leaves the tasks room.
+# Both tasks SARL (the cheaper network), narrow: under ASan on a loaded 2-core
+# machine a full-size DSARL task took over 10 minutes. A 60-minute limit leaves
+# the tasks room.
 job=$("$sweep/submit_slurm.sh" "$tmp/runs" 60 "sarl_paper_reward sarl" 7)
 echo "slurm test: submitted array job $job (tasks: $(tr '\n' ';' < "$tmp/runs/tasks.txt"))"
 # Task 1 is "sarl 7": requeue it once its stage 1 has a checkpoint and is not done.

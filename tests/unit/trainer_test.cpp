@@ -25,6 +25,15 @@ TrainOptions tiny(model::PolicyKind kind, const std::string& out) {
   o.out_path = out;
   o.seed = 7;
   o.progress = false;
+  // Narrow SARL/DSARL networks: the same training path, a fraction of the
+  // MACs (this test runs under ASan). CLI tests train the paper's widths.
+  if (kind == model::PolicyKind::kSarl || kind == model::PolicyKind::kDsarl) {
+    o.widths.mlp1 = {64, 32};
+    o.widths.mlp2 = {32, 32};
+    o.widths.attention = {32, 1};
+    if (kind == model::PolicyKind::kDsarl) o.widths.attention2 = {32, 1};
+    o.widths.mlp3 = {64, 1};
+  }
   Schedule& s = o.schedule;
   s.il_episodes = 40;
   s.il_epochs = 60;  // SARL sits on a plateau for ~30 epochs at lr 0.01 before it drops
