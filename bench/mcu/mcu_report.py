@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Instruction counts and footprint of the Cortex-M images under QEMU.
 
-  bench/mcu/mcu_report.py [--m4 DIR] [--m7 DIR] [--inputs DIR]
+  bench/mcu/mcu_report.py [--m4 DIR] [--m7 DIR] [--inputs DIR] [--json FILE]
 
 DIR: a cross build (cmake --preset m4 / m7, or a host build's target/m4|m7);
 --inputs: the host build's target_inputs/ (kernel reports with the MAC
@@ -9,7 +9,10 @@ counts). Runs measure_*.elf with `-icount shift=0` (SysTick: 40 instructions
 a tick on mps2-an386/an500) and footprint_*.elf (the firmware core on one
 snapshot's frames; stack painting since reset) and the
 kernel reports' call-graph stack bound of decide(), reads section sizes with
-arm-none-eabi-size, and prints Markdown tables.
+arm-none-eabi-size, and prints Markdown tables. --json FILE also writes every
+row printed, as a list of objects with the table's name and its fields
+(kernel, model, precision, core, workspace, humans, instructions, flash,
+static RAM, stack, ...), for scripts that track the figures.
 Figures are QEMU instruction counts, not cycles or time.
 """
 import argparse
@@ -66,11 +69,26 @@ def size(elf):
     return s
 
 
+ROWS = []  # every table row printed, for --json
+
+
+def kernel_fields(kernel):
+    """dsarl_q16_h16[_hoisted] -> model, precision, capacity (humans the kernel holds)."""
+    m = re.match(r"^([a-z_]+?)_(q16|q8w16|float)_h(\d+)", kernel)
+    return {"model": m.group(1), "precision": m.group(2), "capacity": int(m.group(3))} if m else {}
+
+
+def row(table, markdown, **fields):
+    print(markdown)
+    ROWS.append(dict(table=table, **fields))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--m4", default="build/m4")
     ap.add_argument("--m7", default="build/m7")
     ap.add_argument("--inputs", default="build/release/target_inputs")
+    ap.add_argument("--json", help="also write every row printed to this file")
     a = ap.parse_args()
 
     print("### Instructions per decision (QEMU `-icount shift=0`, SysTick x 40; instructions, not cycles)\n")
@@ -90,7 +108,9 @@ def main():
                 ref = decide[("reference_per_action", humans)]
                 form = "hoisted workspace" if kernel.endswith("_hoisted") else "compact workspace"
                 name = kernel.replace("_hoisted", "")
-                print(f"| {cpu.upper()} | {name} ({form}) | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |")
+                row("instructions", f"| {cpu.upper()} | {name} ({form}) | {humans} | {n / 1e6:.1f} M | {naive / n:.3f} | {executed / n:.3f} | {ref / 1e6:.1f} M |",
+                    core=cpu, kernel=name, **kernel_fields(name), workspace=form.split()[0], humans=humans,
+                    instructions=n, macs_nominal=naive, macs_executed=executed, reference_instructions=ref)
     print("\n### The float32 kernel (`dsarl codegen --precision float`) on the core's FPU\n")
     print("| core | kernel | humans | instructions per decision | executed MACs / instruction | vs q16 (hoisted workspace) |")
     print("|---|---|---|---|---|---|")
@@ -108,7 +128,9 @@ def main():
             if len(f) >= 4 and f[0] == "decide" and f[1] == "float":
                 humans, n = int(f[2]), int(f[3])
                 _, executed = macs(a.inputs, "dsarl_float_h16", humans)
-                print(f"| {cpu.upper()} | dsarl_float_h16 | {humans} | {n / 1e6:.1f} M | {executed / n:.3f} | {n / q16[humans]:.2f}x |")
+                row("float", f"| {cpu.upper()} | dsarl_float_h16 | {humans} | {n / 1e6:.1f} M | {executed / n:.3f} | {n / q16[humans]:.2f}x |",
+                    core=cpu, kernel="dsarl_float_h16", **kernel_fields("dsarl_float_h16"), workspace="compact",
+                    humans=humans, instructions=n, macs_executed=executed, q16_hoisted_instructions=q16[humans])
     print("\n### Layer kinds, 5 humans, one block of 4 actions (M4)\n")
     print("| kernel | layer | rows | MACs | instructions | MACs / instruction |")
     print("|---|---|---|---|---|---|")
@@ -117,7 +139,8 @@ def main():
             continue
         for name, rows, m, n in layers:
             ratio = f"{m / n:.3f}" if m else "-"
-            print(f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |")
+            row("layers", f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |", core=cpu, kernel=kernel,
+                **kernel_fields(kernel), workspace="compact", humans=5, layer=name, rows=rows, macs=m, instructions=n)
 
     build = a.m4
     print("\n### Footprint (M4 image: firmware core + compact-workspace kernel + startup, one 16-human snapshot through on_frame, then on_period; arm-none-eabi-size; stack painted on QEMU, all of it since reset; decide()'s call-graph bound from the codegen report)\n")
@@ -137,7 +160,15 @@ def main():
             footprint = json.load(f)["footprint"]
         bound = footprint.get("stack_bytes")
         bound_text = f"{bound:,} B" if isinstance(bound, int) else "not computed"
-        print(f"| {kernel} | {flash:,} B | {footprint['weight_bytes']:,} B | {ram:,} B | {stack:,} B | {bound_text} | {ram + stack:,} B |")
+        row("footprint", f"| {kernel} | {flash:,} B | {footprint['weight_bytes']:,} B | {ram:,} B | {stack:,} B | {bound_text} | {ram + stack:,} B |",
+            core="m4", kernel=kernel, **kernel_fields(kernel), workspace="compact", humans=16, flash_bytes=flash,
+            weight_bytes=footprint["weight_bytes"], static_ram_bytes=ram, stack_seen_bytes=stack,
+            stack_bound_bytes=bound if isinstance(bound, int) else None)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"source": "bench/mcu/mcu_report.py", "units": "QEMU -icount shift=0 instructions; bytes",
+                       "rows": ROWS}, f, indent=1)
+        print(f"\nwrote {a.json} ({len(ROWS)} rows)")
 
 if __name__ == "__main__":
     main()
