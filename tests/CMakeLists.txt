@@ -9,6 +9,7 @@ add_executable(dsarl_unit_tests
   unit/crowdnav_golden_test.cpp
   unit/features_test.cpp
   unit/fixed_q16_test.cpp
+  unit/narrow_arithmetic_test.cpp
   unit/model_test.cpp
   unit/kernels_test.cpp
   unit/kernel_widths_test.cpp

@@ -176,6 +176,7 @@ void add_gcc_callgraph(CallGraph& graph, std::string_view ci_text) {
     const std::string line(view);
     std::string title;
     if (quoted_after(line, "node: { title: \"", true, title)) {
+      if (line.find("\\n<built-in>\"") != std::string::npos) graph.builtins.insert(symbol_of_title(title));
       // The label ends "...\n<N> bytes (static|dynamic|dynamic,bounded)"; a
       // node without it is declared here and defined elsewhere.
       const std::size_t bytes = line.rfind(" bytes (");
@@ -208,6 +209,7 @@ void add_gcc_callgraph(CallGraph& graph, std::string_view ci_text) {
 }
 
 void add_disassembly(CallGraph& graph, std::string_view objdump_text) {
+  graph.linked_image = true;
   std::string current;
   StackFunction reading;
   bool skip = true;
@@ -271,6 +273,8 @@ StackBound worst_case_stack(const CallGraph& graph, const std::string& root) {
     active.push_back(name);
     Best best;
     for (const std::string& callee : f.callees) {
+      // A routine GCC listed but the linked image lacks: the call was dropped.
+      if (graph.linked_image && graph.builtins.count(callee) != 0 && graph.functions.count(callee) == 0) continue;
       const std::int64_t below = deepest(callee);
       if (best.next.empty() || below > best.bytes) best = Best{below, callee};
     }

@@ -98,6 +98,22 @@ void expect_refused(const CallGraph& g, const std::string& root, const std::stri
   }
 }
 
+// GCC lists a library routine it expanded a call to even when a later pass
+// removes the call (seen: __aeabi_uldivmod in a local-map function). Absent
+// from the linked image's disassembly, it is not called; before any
+// disassembly is added, it is still unknown (the next test).
+TEST(StackBound, ABuiltinAbsentFromTheLinkedImageIsNotCalled) {
+  CallGraph g;
+  add_gcc_callgraph(g, kCallGraph);
+  add_disassembly(g, "00018fa8 <__aeabi_idiv0>:\n   18fa8:\t4770      \tbx\tlr\n\n");
+  const auto b = worst_case_stack(g, "_Z4rootv");
+  EXPECT_EQ(b.bytes, 100 + 50);
+  EXPECT_EQ(b.path, (std::vector<std::string>{"_Z4rootv", "_ZL1av"}));
+  // A non-builtin callee missing everywhere is still refused.
+  g.functions["_ZL1bv"].callees.push_back("_Z7missingv");
+  expect_refused(g, "_Z4rootv", "_Z7missingv is called");
+}
+
 TEST(StackBound, RefusesWhatItCannotBound) {
   {
     CallGraph g;  // memset in neither the .ci nor the disassembly

@@ -72,6 +72,34 @@ void dense(const char* name, const q::DenseLayer& L, int rows) {
   report("layer", name, rows, static_cast<std::int64_t>(rows) * L.in * L.out, n);
 }
 
+// The Q16.16 primitives of the features, the reward and the softmax, each
+// the mean of kOpCalls calls on varied arguments: "op <name> <calls> 0 <instructions per call>".
+constexpr int kOpCalls = 64;
+volatile std::int32_t g_sink;
+
+template <class F>
+void op(const char* name, F f) {
+  const std::int64_t n = instructions([&] {
+    for (int i = 0; i < kOpCalls; ++i) g_sink = f(i);
+  });
+  report("op", name, kOpCalls, 0, n / kOpCalls);
+}
+
+void measure_primitives() {
+  using dsarl::Q16;
+  auto arg = [](int i) {
+    return Q16::from_raw(static_cast<std::int32_t>(40503u * static_cast<unsigned>(i + 1)) & 0x7ffff);
+  };
+  op("q16_sqrt", [&](int i) { return sqrt(arg(i)).raw; });
+  op("q16_exp", [&](int i) { return exp(Q16::from_raw(-arg(i).raw)).raw; });
+  op("q16_atan2", [&](int i) { return atan2(arg(i), arg(i + 7) - Q16(4)).raw; });
+  op("q16_sin_cos", [&](int i) { return sin(arg(i)).raw + cos(arg(i)).raw; });
+  op("q16_div", [&](int i) { return (arg(i) / (arg(i + 3) + Q16(1))).raw; });
+  op("point_to_segment_dist", [&](int i) {
+    return dsarl::point_to_segment_dist(arg(i), arg(i + 1), arg(i + 2), arg(i + 3), arg(i + 4), arg(i + 5)).raw;
+  });
+}
+
 }  // namespace
 
 int target_main() {
@@ -127,6 +155,18 @@ int target_main() {
   if (!ok) return 1;
   report("layer", "action_features_and_reward", 5, 0,
          instructions([&] { q::action_features(p, g_ctx, 7, &g_features[0][0], dsarl::kJointDim + 1); }));
+  // The same per-decision and per-action work at 16 humans, and the softmax
+  // and mean of 16 rows: what grows with the crowd besides the MACs.
+  const int n16 = g_obs[1].human_count < p.max_humans ? g_obs[1].human_count : p.max_humans;
+  report("layer", "begin_decision_maps", n16, 0,
+         instructions([&] { ok = q::begin_decision(p, g_obs[1], g_decision, g_ctx); }));
+  if (!ok) return 1;
+  report("layer", "action_features_and_reward", n16, 0,
+         instructions([&] { q::action_features(p, g_ctx, 7, &g_features[0][0], dsarl::kJointDim + 1); }));
+  report("layer", "mean_16", 16, 0, instructions([&] { q::mean_rows_ref(&g_x[0][0], 16, pd, kWidth, g_y[0]); }));
+  report("layer", "softmax_16", 16, 0,
+         instructions([&] { q::softmax_q15_ref(g_x[0], 16, net.alpha_to_q16, g_weights); }));
+  measure_primitives();
   write("end\n");
   return 0;
 }

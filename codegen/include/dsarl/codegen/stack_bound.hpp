@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <map>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,6 +34,13 @@ struct StackFunction {
 // Symbol name (mangled) -> function.
 struct CallGraph {
   std::map<std::string, StackFunction> functions;
+  // Library routines GCC declared as possible calls ("<built-in>" nodes,
+  // e.g. __aeabi_uldivmod for a 64-bit division). GCC lists one as soon as it
+  // expands such an operation, even when later passes remove the call.
+  std::set<std::string> builtins;
+  // A disassembly of the linked image was added: a routine absent from it
+  // cannot be called (the link would have pulled it in).
+  bool linked_image = false;
 };
 
 // Adds the nodes and edges of one .ci file. Nodes without a frame size

@@ -24,6 +24,16 @@ struct HumanFeatureState {
   T px, py, vx, vy, radius;
 };
 
+// sin and cos of one angle. Q16.16 has its own (fixed_q16.hpp): one CORDIC
+// run gives both, at half the instructions of two.
+template <class T>
+void sin_cos(T x, T& s, T& c) {
+  using std::cos;
+  using std::sin;
+  s = sin(x);
+  c = cos(x);
+}
+
 // The robot-centric frame: x-axis from the robot toward its goal.
 template <class T>
 struct RobotFrame {
@@ -33,13 +43,13 @@ struct RobotFrame {
 template <class T>
 RobotFrame<T> robot_frame(const RobotFeatureState<T>& r) {
   using std::atan2;
-  using std::cos;
-  using std::sin;
   using std::sqrt;
   const T dx = r.gx - r.px;
   const T dy = r.gy - r.py;
   const T rot = atan2(dy, dx);
-  return {cos(rot), sin(rot), rot, sqrt(dx * dx + dy * dy)};
+  T s, c;
+  sin_cos(rot, s, c);
+  return {c, s, rot, sqrt(dx * dx + dy * dy)};
 }
 
 // The robot's 6 self features in the frame (holonomic: theta is 0).
@@ -136,9 +146,7 @@ bool standing_still(const HumanFeatureState<T>& h) {
 template <class T>
 void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const LocalMapGrid<T>& grid, T* out) {
   using std::atan2;
-  using std::cos;
   using std::floor;
-  using std::sin;
   using std::sqrt;
   const int cells = grid.cell_num * grid.cell_num;
   int members[kMaxCellNum * kMaxCellNum] = {};
@@ -154,16 +162,20 @@ void fill_local_map(const HumanFeatureState<T>* humans, int count, int i, const 
     const T dy = o.py - me.py;
     const T rotation = atan2(dy, dx) - heading;
     const T dist = sqrt(dx * dx + dy * dy);
-    const T fx = floor(dist * cos(rotation) / cell + half);
-    const T fy = floor(dist * sin(rotation) / cell + half);
+    T sr, cr;
+    sin_cos(rotation, sr, cr);
+    const T fx = floor(dist * cr / cell + half);
+    const T fy = floor(dist * sr / cell + half);
     if (!(fx >= T(0) && fx < T(grid.cell_num) && fy >= T(0) && fy < T(grid.cell_num))) continue;
     const int index = grid.cell_num * static_cast<int>(fy) + static_cast<int>(fx);
     ++members[index];
     if (grid.channels == 3) {
       const T speed = sqrt(o.vx * o.vx + o.vy * o.vy);
       const T angle = atan2(o.vy, o.vx) - heading;
-      out[3 * index + 1] += speed * cos(angle);
-      out[3 * index + 2] += speed * sin(angle);
+      T sa, ca;
+      sin_cos(angle, sa, ca);
+      out[3 * index + 1] += speed * ca;
+      out[3 * index + 2] += speed * sa;
     }
   }
   for (int c = 0; c < cells; ++c) {

@@ -49,6 +49,14 @@ void dense_ref(const std::int16_t* x, int in, const W* w, const std::int64_t* bi
 // mean[k] = round_div(sum_i rows[i * stride + k], n), n >= 1. The mean has the
 // scale of the rows, so it needs no requantization.
 inline void mean_rows_ref(const std::int16_t* rows, int n, int width, int stride, std::int16_t* mean) {
+  if (n <= 8192) {  // the sum stays below 2^28: 32-bit arithmetic, the same result
+    for (int k = 0; k < width; ++k) {
+      std::int32_t sum = 0;
+      for (int i = 0; i < n; ++i) sum += rows[static_cast<std::int64_t>(i) * stride + k];
+      mean[k] = saturate16(round_div_small(sum, n));
+    }
+    return;
+  }
   for (int k = 0; k < width; ++k) {
     std::int64_t sum = 0;
     for (int i = 0; i < n; ++i) sum += rows[static_cast<std::int64_t>(i) * stride + k];
@@ -70,8 +78,15 @@ inline void softmax_q15_ref(const std::int16_t* logits, int n, Multiplier to_q16
     weights_q15[i] = e;
     sum += e;
   }
+  // Every e <= exp(0) = 2^16 (the logits minus their maximum are <= 0 and
+  // the multiplier is positive), so e * 2^15 <= 2^31; up to 2^14 logits the
+  // sum is below 2^31 too, and the division runs in unsigned 32 bits with the same quotient.
+  const bool small = n <= 16384;
   for (int i = 0; i < n; ++i) {
-    weights_q15[i] = static_cast<std::int32_t>(round_div(static_cast<std::int64_t>(weights_q15[i]) << 15, sum));
+    const std::int64_t scaled = static_cast<std::int64_t>(weights_q15[i]) << 15;
+    weights_q15[i] = static_cast<std::int32_t>(
+        small ? round_div_unsigned(static_cast<std::uint32_t>(scaled), static_cast<std::uint32_t>(sum))
+              : round_div(scaled, sum));
   }
 }
 

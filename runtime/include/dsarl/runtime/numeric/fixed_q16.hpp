@@ -61,9 +61,53 @@ inline constexpr std::int64_t kTwoPiQ45 = 221069929750889;
 inline constexpr std::int64_t kInvLn2Q30 = 1549082005;  // round(2^30 / ln 2)
 inline constexpr std::int64_t kLn2Q30 = 744261118;      // round(2^30 * ln 2)
 
-// round(sqrt(n)), ties impossible, for n < 2^62 (then root + bit cannot
-// overflow and the result fits 31 bits).
+// One digit of the digit-by-digit square root: `pair` is the argument's next
+// two bits; root and rem (argument so far minus root^2) are updated.
+constexpr void isqrt_digit(std::uint32_t pair, std::uint32_t& root, std::uint32_t& rem) {
+  rem = (rem << 2) | pair;
+  const std::uint32_t trial = (root << 2) | 1u;  // (2 root + 1)^2 - 4 root^2
+  root <<= 1;
+  if (rem >= trial) {
+    rem -= trial;
+    root |= 1u;
+  }
+}
+
+// The digits of one 32-bit word of the argument, from pair `top` down.
+constexpr void isqrt_word(std::uint32_t word, int top, std::uint32_t& root, std::uint32_t& rem) {
+  for (int i = top; i >= 0; --i) isqrt_digit((word >> (2 * i)) & 3u, root, rem);
+}
+
+// The index of the highest nonzero bit pair of w (w != 0).
+constexpr int top_pair(std::uint32_t w) {
+  int i = 15;
+  while ((w >> (2 * i)) == 0) --i;
+  return i;
+}
+
+// round(sqrt(n)), ties impossible, for n < 2^62 (then the result fits 31
+// bits). Below 2^58, the common case (the board's squared distances), it
+// runs in 32-bit arithmetic, a third of the instructions on a Cortex-M4:
+// the root is then below 2^29 and the remainder, at most 2 root, below 2^30,
+// so (rem << 2) fits. Above, the same method in 64 bits. Both give exactly
+// floor(sqrt(n)) and n - floor(sqrt(n))^2 before the rounding.
 constexpr std::uint32_t isqrt_rounded(std::uint64_t n) {
+  if (n < (std::uint64_t{1} << 58)) {
+    const auto hi = static_cast<std::uint32_t>(n >> 32);
+    const auto lo = static_cast<std::uint32_t>(n);
+    std::uint32_t root = 0;
+    std::uint32_t rem = 0;
+    if (hi != 0) {
+      isqrt_word(hi, top_pair(hi), root, rem);
+      isqrt_word(lo, 15, root, rem);
+    } else if (lo != 0) {
+      isqrt_word(lo, top_pair(lo), root, rem);
+    }
+    // n > root^2 + root means n > (root + 1/2)^2: round up (no ties:
+    // (r + 1/2)^2 is not an integer).
+    if (rem > root) ++root;
+    return root;
+  }
   std::uint64_t rem = n;
   std::uint64_t root = 0;
   std::uint64_t bit = std::uint64_t{1} << 62;
@@ -77,8 +121,6 @@ constexpr std::uint32_t isqrt_rounded(std::uint64_t n) {
     }
     bit >>= 2;
   }
-  // root = floor(sqrt(n)), rem = n - root^2. n integer and n > root^2 + root
-  // means n > (root + 1/2)^2: round up (no ties: (r + 1/2)^2 is not integer).
   if (rem > root) ++root;
   return static_cast<std::uint32_t>(root);
 }
@@ -97,29 +139,33 @@ constexpr std::int64_t atan2_q29(std::int32_t y_raw, std::int32_t x_raw) {
   if (ax == 0) return y_raw < 0 ? -kHalfPiQ29 : kHalfPiQ29;
   // The angle does not depend on the scale: bring the larger component into
   // [2^28, 2^29) for full precision; the gain 1.65 then keeps x below 2^31.
-  std::int64_t x = ax;
-  std::int64_t y = ay;
+  const std::int64_t x = ax;
+  const std::int64_t y = ay;
   const std::int64_t larger = ax > ay ? ax : ay;
   int up = 0;
   while ((larger << up) < (std::int64_t{1} << 28)) ++up;
   int down = 0;
   while ((larger >> down) >= (std::int64_t{1} << 29)) ++down;
-  x = (x << up) >> down;
-  y = (y << up) >> down;
-  std::int64_t z = 0;
+  // From here every value fits 32 bits (x < 1.65 * sqrt 2 * 2^29 < 2^31,
+  // |y| < 2^30, |z| < 2^31): the loop runs in 32-bit arithmetic, which a
+  // Cortex-M does in single instructions, with the same results.
+  std::int32_t xs = static_cast<std::int32_t>((x << up) >> down);
+  std::int32_t ys = static_cast<std::int32_t>((y << up) >> down);
+  std::int32_t zs = 0;
   for (int i = 0; i < kCordicSteps; ++i) {
     // Rotate toward y = 0; x >= 0 throughout, so only y's sign matters.
-    const std::int64_t dx = (y < 0 ? -y : y) >> i;
-    const std::int64_t dy = x >> i;
-    x += dx;
-    if (y >= 0) {
-      y -= dy;
-      z += kAtanQ29[i];
+    const std::int32_t dx = (ys < 0 ? -ys : ys) >> i;
+    const std::int32_t dy = xs >> i;
+    xs += dx;
+    if (ys >= 0) {
+      ys -= dy;
+      zs += kAtanQ29[i];
     } else {
-      y += dy;
-      z -= kAtanQ29[i];
+      ys += dy;
+      zs -= kAtanQ29[i];
     }
   }
+  std::int64_t z = zs;
   if (z < 0) z = 0;
   if (z > kHalfPiQ29) z = kHalfPiQ29;
   if (x_raw < 0) z = kPiQ29 - z;
@@ -144,23 +190,26 @@ constexpr SinCosQ30 sin_cos_q30(std::int32_t raw) {
     z += kPiQ29;
     flip = true;
   }
-  // CORDIC rotation mode; |x|, |y| <= 2^30.
-  std::int64_t x = kInvCordicGainQ30;
-  std::int64_t y = 0;
+  // CORDIC rotation mode in 32-bit arithmetic (same results, fewer
+  // instructions on a Cortex-M): each step's x and y are the components of
+  // a vector no longer than 2^30, and |z| <= pi/2 + pi/4 in Q29 < 2^31.
+  std::int32_t x = kInvCordicGainQ30;
+  std::int32_t y = 0;
+  auto zs = static_cast<std::int32_t>(z);
   for (int i = 0; i < kCordicSteps; ++i) {
-    const std::int64_t dx = floor_shift(y, i);
-    const std::int64_t dy = floor_shift(x, i);
-    if (z >= 0) {
+    const std::int32_t dx = y >> i;  // floor: arithmetic shift (qmath.hpp's check)
+    const std::int32_t dy = x >> i;
+    if (zs >= 0) {
       x -= dx;
       y += dy;
-      z -= kAtanQ29[i];
+      zs -= kAtanQ29[i];
     } else {
       x += dx;
       y -= dy;
-      z += kAtanQ29[i];
+      zs += kAtanQ29[i];
     }
   }
-  return flip ? SinCosQ30{-y, -x} : SinCosQ30{y, x};
+  return flip ? SinCosQ30{-std::int64_t{y}, -std::int64_t{x}} : SinCosQ30{y, x};
 }
 
 constexpr std::int32_t exp_raw(std::int32_t raw) {
@@ -176,7 +225,11 @@ constexpr std::int32_t exp_raw(std::int32_t raw) {
   // remainder < 0.7^11 / 11! * 2 < 1e-9 relative.
   constexpr std::int64_t kOneQ30 = std::int64_t{1} << 30;
   std::int64_t p = kOneQ30;
-  for (std::int64_t n = 10; n >= 1; --n) p = kOneQ30 + round_shift(u30 * p, 30) / n;
+  // u p / 2^30 < ln 2 * 2^31 fits 32 bits unsigned: a 32-bit division (the
+  // same quotient as in 64 bits) instead of a 64-bit library call.
+  for (std::uint32_t n = 10; n >= 1; --n) {
+    p = kOneQ30 + static_cast<std::uint32_t>(round_shift(u30 * p, 30)) / n;
+  }
   // p in [2^30, 2^31) is 2^f in Q30; raw = p * 2^(k - 14), k in [-19, 15].
   const std::int64_t shift = 14 - k;
   if (shift <= 0) return saturate(p << -shift);
@@ -257,6 +310,12 @@ struct Q16 {
   }
   friend constexpr Q16 cos(Q16 x) {
     return from_raw(q16_detail::saturate(q16_detail::round_shift(q16_detail::sin_cos_q30(x.raw).cos, 14)));
+  }
+  // Both from one CORDIC run: the same values as sin(x) and cos(x).
+  friend constexpr void sin_cos(Q16 x, Q16& s, Q16& c) {
+    const q16_detail::SinCosQ30 sc = q16_detail::sin_cos_q30(x.raw);
+    s = from_raw(q16_detail::saturate(q16_detail::round_shift(sc.sin, 14)));
+    c = from_raw(q16_detail::saturate(q16_detail::round_shift(sc.cos, 14)));
   }
   // Underflows to 0 below about -11.8, saturates to max() above about 10.4.
   friend constexpr Q16 exp(Q16 x) { return from_raw(q16_detail::exp_raw(x.raw)); }

@@ -33,7 +33,8 @@ constexpr std::int32_t saturate32(std::int64_t x) {
 // shift. C++20 defines >> on negative values so; GCC and Clang (host and
 // arm-none-eabi) document it for C++17 too, and this check refuses any
 // compiler that differs.
-static_assert((std::int64_t{-5} >> 1) == -3 && (std::int64_t{-1} >> 40) == -1, "arithmetic right shift required");
+static_assert((std::int64_t{-5} >> 1) == -3 && (std::int64_t{-1} >> 40) == -1 && (std::int32_t{-5} >> 1) == -3,
+              "arithmetic right shift required");
 constexpr std::int64_t floor_shift(std::int64_t v, int s) { return v >> s; }
 
 // Round half up: floor((x + 2^(s-1)) / 2^s), for 1 <= s <= 62 and |x| < 2^62.
@@ -62,6 +63,20 @@ constexpr std::int64_t floor_div(std::int64_t a, std::int64_t b) {
 
 // a / b rounded half up, for b > 0: floor((2a + b) / 2b).
 constexpr std::int64_t round_div(std::int64_t a, std::int64_t b) { return floor_div(2 * a + b, 2 * b); }
+
+// round_div for |a| < 2^29 and 0 < b < 2^29, in 32-bit arithmetic: the same
+// quotient, without a 64-bit division (a library call on a Cortex-M).
+constexpr std::int32_t round_div_small(std::int32_t a, std::int32_t b) {
+  const std::int32_t n = 2 * a + b;
+  const std::int32_t d = 2 * b;
+  const std::int32_t q = n / d;
+  return (n % d != 0 && n < 0) ? q - 1 : q;
+}
+
+// round_div for 0 <= a < 2^31 and 0 < b < 2^31, unsigned 32-bit:
+// floor((2a + b) / 2b) = floor((a + floor(b / 2)) / b), since for odd b
+// (a + b/2) / b is never an integer; a + b/2 < 2^32.
+constexpr std::uint32_t round_div_unsigned(std::uint32_t a, std::uint32_t b) { return (a + b / 2) / b; }
 
 // A Q16.16 value (features, rewards, values) to an int16 network input with
 // `frac_bits` fractional bits (0..16), rounded half up and saturated.
