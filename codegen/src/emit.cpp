@@ -132,10 +132,12 @@ const char* flag(std::uint8_t v) { return v != 0 ? "true" : "false"; }
 void emit_workspace(std::ostringstream& o, const Footprint& f, const std::string& name) {
   o << "// The one static arena: " << f.workspace_bytes << " bytes on a 32-bit target; built with\n"
     << "// DSARL_COMPACT_WORKSPACE (boards with little RAM) " << f.compact_workspace_bytes
-    << " bytes: one action per pass and the\n// local maps' columns recomputed per action, the same integers.\n"
+    << " bytes: one action per pass and the\n// local maps' columns "
+    << (f.compact_hoists_maps ? "still once per decision" : "recomputed per action") << ", the same integers.\n"
     << "#if defined(DSARL_COMPACT_WORKSPACE)\n"
-    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", 1, false, "
-    << f.embed_width << "> g_workspace;\n"
+    << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", 1, "
+    << (f.compact_hoists_maps ? "true" : "false") << ", " << f.embed_width
+    << (f.compact_hoists_maps ? ", " + std::to_string(f.map_width) : std::string()) << "> g_workspace;\n"
     << "constexpr unsigned kReportedWorkspaceBytes32 = " << f.compact_workspace_bytes << ";\n"
     << "#else\n"
     << "dsarl::q::HoistedWorkspace<" << f.max_humans << ", " << f.width << ", " << f.map_size << ", " << f.block
@@ -192,17 +194,18 @@ class StructLayout {
 
 }  // namespace
 
-std::int64_t hoisted_workspace_bytes(const Footprint& f, int block, bool hoist_maps, int pointer_bytes) {
+std::int64_t hoisted_workspace_bytes(const Footprint& f, int block, bool hoist_maps, int pointer_bytes, int map_width) {
   // q::HoistedWorkspace (qnet_hoisted.hpp) member by member, with the
   // runtime's own types; only pointers differ between the host and the board.
   const std::int64_t H = f.max_humans, W = f.width, M = f.map_size, E = f.embed_width, B = block, R = H * B;
+  const std::int64_t MW = map_width > 0 ? map_width : W;
   StructLayout ctx;  // DecisionContext<H, M> (fixed_lookahead.hpp)
   ctx.add<int>().add<RobotFeatureState<Q16>>().add<HumanKinematics<Q16>>(H).add<HumanFeatureState<Q16>>(H);
   ctx.add<std::int16_t>(H * M).add<Q16>();
   const std::int64_t feature_stride = hoist_maps ? kJointDim + 1 : (kJointDim + M + 1) / 2 * 2;
   StructLayout ws;
   ws.add(ctx);
-  ws.add<std::int64_t>(hoist_maps ? H * W : 1);                                   // map_acc
+  ws.add<std::int64_t>(hoist_maps ? H * MW : 1);                                  // map_acc
   ws.add<std::int64_t>(B * W);                                                    // mean_acc
   ws.add(pointer_bytes, pointer_bytes, R);                                        // init
   ws.add<std::int16_t>(R * feature_stride);                                       // x
@@ -235,8 +238,11 @@ Footprint footprint(const QuantizedPolicy& qp) {
       static_cast<std::int64_t>(qp.input_frac_bits.size()) +
       4 * static_cast<std::int64_t>(qp.speed_fraction.size() + qp.heading_cos.size() + qp.heading_sin.size()) +
       160;  // the Policy struct itself
+  f.map_width = qp.policy.net.mlp1.layers[0].out;
+  f.compact_hoists_maps = static_cast<std::int64_t>(f.max_humans) * f.map_width * 8 <= kCompactMapAccumulatorBytes;
   f.workspace_bytes = hoisted_workspace_bytes(f, kBlock, true, kTargetPointerBytes);
-  f.compact_workspace_bytes = hoisted_workspace_bytes(f, 1, false, kTargetPointerBytes);
+  f.compact_workspace_bytes = hoisted_workspace_bytes(f, 1, f.compact_hoists_maps, kTargetPointerBytes,
+                                                      f.compact_hoists_maps ? f.map_width : 0);
   return f;
 }
 
@@ -545,7 +551,10 @@ std::string report_markdown(const QuantizedPolicy& qp, const EmitOptions& opt) {
     << "- Flash (const tables): " << f.flash_bytes << " bytes, of which weights " << f.weight_bytes << ".\n"
     << "- RAM: one static workspace of " << f.workspace_bytes << " bytes (" << f.max_humans << " humans, width "
     << f.width << ", " << f.block << " actions per pass); " << f.compact_workspace_bytes
-    << " bytes built with DSARL_COMPACT_WORKSPACE (one action per pass, local maps not hoisted), as the\n"
+    << " bytes built with DSARL_COMPACT_WORKSPACE (one action per pass, "
+    << (f.compact_hoists_maps ? "local maps still hoisted: their accumulators fit "
+                              : "local maps not hoisted: their accumulators would exceed ")
+    << kCompactMapAccumulatorBytes << " bytes), as the\n"
     << "  Cortex-M images are.\n"
     << "- Worst-case stack of decide() on Cortex-M4: "
     << stack_report_text(opt.stack, f.compact_workspace_bytes, "compact workspace") << "\n"
@@ -611,6 +620,7 @@ std::string report_json(const QuantizedPolicy& qp, const EmitOptions& opt) {
                     {"weight_bytes", f.weight_bytes},
                     {"workspace_bytes", f.workspace_bytes},
                     {"compact_workspace_bytes", f.compact_workspace_bytes},
+                    {"compact_workspace_hoists_maps", f.compact_hoists_maps},
                     {"max_humans", f.max_humans},
                     {"width", f.width},
                     {"block", f.block}};

@@ -398,6 +398,9 @@ TEST(Footprint, HostFigureIsSizeofTheWorkspace) {
             codegen::hoisted_workspace_bytes(f, 4, true, kPointer));
   EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<5, 7, 3, 1, false, 5>)),
             codegen::hoisted_workspace_bytes(f, 1, false, kPointer));
+  // A narrow network's compact workspace: maps hoisted, accumulators as wide as mlp1's first layer.
+  EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<5, 7, 3, 1, true, 5, 4>)),
+            codegen::hoisted_workspace_bytes(f, 1, true, kPointer, 4));
   f.max_humans = 3, f.width = 150, f.map_size = 1, f.embed_width = 100;
   EXPECT_EQ(static_cast<std::int64_t>(sizeof(q::HoistedWorkspace<3, 150, 1, 3, true, 100>)),
             codegen::hoisted_workspace_bytes(f, 3, true, kPointer));

@@ -220,11 +220,11 @@ const dsarl::q::Policy kPolicy = {
 };
 
 // The one static arena: 2808 bytes on a 32-bit target; built with
-// DSARL_COMPACT_WORKSPACE (boards with little RAM) 1496 bytes: one action per pass and the
-// local maps' columns recomputed per action, the same integers.
+// DSARL_COMPACT_WORKSPACE (boards with little RAM) 1656 bytes: one action per pass and the
+// local maps' columns still once per decision, the same integers.
 #if defined(DSARL_COMPACT_WORKSPACE)
-dsarl::q::HoistedWorkspace<3, 8, 4, 1, false, 6> g_workspace;
-constexpr unsigned kReportedWorkspaceBytes32 = 1496;
+dsarl::q::HoistedWorkspace<3, 8, 4, 1, true, 6, 8> g_workspace;
+constexpr unsigned kReportedWorkspaceBytes32 = 1656;
 #else
 dsarl::q::HoistedWorkspace<3, 8, 4, 4, true, 6> g_workspace;
 constexpr unsigned kReportedWorkspaceBytes32 = 2808;

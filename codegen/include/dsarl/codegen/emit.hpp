@@ -22,7 +22,15 @@ struct Footprint {
   std::int64_t compact_workspace_bytes = 0;  // the same built with DSARL_COMPACT_WORKSPACE
   int max_humans = 0, width = 0, map_size = 0, block = 0;
   int embed_width = 0;  // the e and p rows: the wider of mlp1's and mlp2's outputs, even
+  int map_width = 0;    // mlp1's first layer's outputs: the width of the per-human map accumulators
+  // The compact workspace hoists the local maps too when their accumulators
+  // take at most kCompactMapAccumulatorBytes (a narrow network's do).
+  bool compact_hoists_maps = false;
 };
+
+// The RAM a compact workspace may spend on hoisted local maps: 4 KiB keeps a
+// narrow student's compact workspace near 16 KiB, for a 32 KiB board.
+inline constexpr std::int64_t kCompactMapAccumulatorBytes = 4096;
 
 struct MacCount {
   int humans = 0;
@@ -48,7 +56,9 @@ Footprint footprint(const QuantizedPolicy& qp);
 // layout. footprint() gives it for 4-byte pointers (Cortex-M); every
 // generated source static_asserts that figure on 32-bit builds, a host test
 // holds it for the host's pointers.
-std::int64_t hoisted_workspace_bytes(const Footprint& f, int block, bool hoist_maps, int pointer_bytes);
+// map_width: the map accumulators' width (HoistedWorkspace's kMapAccWidth), 0 for f.width.
+std::int64_t hoisted_workspace_bytes(const Footprint& f, int block, bool hoist_maps, int pointer_bytes,
+                                     int map_width = 0);
 NetShape net_shape(const QuantizedPolicy& qp);
 MacCount count_macs(const NetShape& shape, int humans);
 MacCount count_macs(const QuantizedPolicy& qp, int humans);

@@ -9,9 +9,11 @@
 // Integer addition is associative, so splitting a layer's dot product into
 // parts computed at different times changes nothing in the result.
 //
-// kHoistMaps = false is the small-RAM form for boards: no per-human int64
-// map accumulators; each feature row carries its local map and mlp1's first
-// layer runs over all its columns per action (more MACs, same integers).
+// kHoistMaps = false is the small-RAM form for wide networks on boards: no
+// per-human int64 map accumulators; each feature row carries its local map
+// and mlp1's first layer runs over all its columns per action (more MACs,
+// same integers). A narrow network's accumulators are small, and its
+// compact workspace keeps them (kMapAccWidth: mlp1's first width).
 #pragma once
 
 #include <cstdint>
@@ -25,16 +27,19 @@ namespace dsarl::q {
 // kWidth: the widest layer, kMapSize: the local map size (>= 1),
 // kBlock: candidate actions per pass, kHoistMaps: see above, kEmbedWidth:
 // the wider of mlp1's and mlp2's outputs (e and p rows, their mean and the
-// crowd sums; at most kWidth, which fits any network).
-template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4, bool kHoistMaps = true, int kEmbedWidth = kWidth>
+// crowd sums; at most kWidth, which fits any network), kMapAccWidth: the
+// map accumulators' width, at least mlp1's first layer's outputs.
+template <int kMaxHumans, int kWidth, int kMapSize, int kBlock = 4, bool kHoistMaps = true, int kEmbedWidth = kWidth,
+          int kMapAccWidth = kWidth>
 struct HoistedWorkspace {
   static_assert(kEmbedWidth >= 1 && kEmbedWidth <= kWidth, "e and p rows are at most the widest layer");
+  static_assert(kMapAccWidth >= 1 && kMapAccWidth <= kWidth, "map accumulators are at most the widest layer");
   static constexpr int kRows = kMaxHumans * kBlock;
   // Feature rows: the 13 action features (14: even, for the pairwise
   // kernel), or the whole network input when the maps are not hoisted.
   static constexpr int kFeatureStride = kHoistMaps ? kJointDim + 1 : (kJointDim + kMapSize + 1) / 2 * 2;
   static constexpr int kMapRows = kHoistMaps ? kMaxHumans : 1;
-  static constexpr int kMapWidth = kHoistMaps ? kWidth : 1;
+  static constexpr int kMapWidth = kHoistMaps ? kMapAccWidth : 1;
   DecisionContext<kMaxHumans, kMapSize> ctx;
   std::int64_t map_acc[kMapRows][kMapWidth];  // bias + W_map . map_i (hoisted form only)
   std::int64_t mean_acc[kBlock][kWidth];      // bias + W_mean . mean
@@ -195,10 +200,19 @@ void for_each_kernel_call(const Network& net, F&& f) {
 // kTypes: WeightTypes::kAny unless every layer of p has the one type named.
 // Widths: the layer widths to unroll (UnrolledWidths; the codegen emits p's).
 template <WeightTypes kTypes = WeightTypes::kAny, class Widths = UnrolledWidths<>, int kMaxHumans, int kWidth,
-          int kMapSize, int kBlock, bool kHoistMaps, int kEmbedWidth>
+          int kMapSize, int kBlock, bool kHoistMaps, int kEmbedWidth, int kMapAccWidth>
 void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
-                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>& ws) {
-  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth>;
+                    HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth, kMapAccWidth>& ws) {
+  using Ws = HoistedWorkspace<kMaxHumans, kWidth, kMapSize, kBlock, kHoistMaps, kEmbedWidth, kMapAccWidth>;
+  if (kHoistMaps && p.net.mlp1.layers[0].out > Ws::kMapWidth) {  // a workspace made for another network
+    out.status = DecisionStatus::kInvalidObservation;
+    out.action = -1;
+    out.humans_used = 0;
+    out.vx = Q16::from_raw(0);
+    out.vy = Q16::from_raw(0);
+    out.value_count = 0;
+    return;
+  }
   if (!begin_decision(p, obs, out, ws.ctx)) return;
   const Network& net = p.net;
   const int n = ws.ctx.n;
@@ -214,7 +228,7 @@ void decide_hoisted(const Policy& p, const Observation& obs, Decision& out,
     }
     if (map_size > 0) {
       layer_accumulate_rows<kTypes, Widths>(first, &ws.ctx.maps[0][0], kMapSize, n, kJointDim, map_size,
-                                            &ws.map_acc[0][0], kWidth);
+                                            &ws.map_acc[0][0], Ws::kMapWidth);
     }
   } else {
     // Once per decision: each human's map into its feature rows, after the
