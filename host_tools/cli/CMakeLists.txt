@@ -14,6 +14,7 @@ add_executable(dsarl dsarl_main.cpp fil_command.cpp
   commands/value.cpp
   commands/tables.cpp
   commands/train.cpp
+  commands/distill.cpp
   commands/slim_checkpoint.cpp
   commands/import_crowdnav.cpp
   commands/decode.cpp

@@ -67,6 +67,7 @@ int main(int argc, char** argv) {
                                             dsarl::cli::add_tables(app),
                                             dsarl::cli::add_study(app),
                                             dsarl::cli::add_train(app),
+                                            dsarl::cli::add_distill(app),
                                             dsarl::cli::add_slim_checkpoint(app),
                                             dsarl::cli::add_import_crowdnav(app),
                                             dsarl::cli::add_decode(app),

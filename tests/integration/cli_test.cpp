@@ -202,6 +202,9 @@ TEST(CliDecode, PrintsFramesWithUnitsAndASummary) {
   expect_usage_error("decode", "LOG");
 }
 
+// A shipped weights file.
+std::string weights_file(const std::string& name) { return std::string(DSARL_WEIGHTS_DIR) + "/" + name; }
+
 }  // namespace
 
 #ifdef DSARL_HAVE_TORCH
@@ -236,6 +239,68 @@ TEST(CliTrain, ResumedRunEqualsTheUninterruptedOne) {
           (dir / "split.json").string() + " --resume");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
+}
+
+// dsarl distill: a narrow student fits the shipped DSARL teacher's values
+// (the loss falls), its card says where it came from, and a run stopped
+// after a round resumes to the same weights, bit for bit.
+TEST(CliDistill, StudentFitsTheTeacherAndResumesBitForBit) {
+  const auto dir = temp_dir();
+  std::ofstream(dir / "tiny.json") << R"({"rounds": 2, "episodes_per_round": 3, "epochs_per_round": 3,)"
+                                   << R"( "batch_states": 8, "val_cases": 2})";
+  const std::string teacher = weights_file("dsarl_invisible.json");
+  const std::string common = "distill --teacher " + teacher +
+                             " --seed 4 --quiet --mlp1 32,16 --mlp2 16,16 --attention 16,1 --attention2 16,1 "
+                             "--mlp3 32,1 --schedule " +
+                             (dir / "tiny.json").string();
+  CliRun r = run(common + " --out " + (dir / "whole.json").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("student finished: 2 rounds"), std::string::npos) << r.output;
+  r = run(common + " --out " + (dir / "split.json").string() + " --stop-after-round 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("stopped early"), std::string::npos) << r.output;
+  r = run(common + " --out " + (dir / "split.json").string() + " --resume");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resumed from"), std::string::npos) << r.output;
+  std::ifstream a(dir / "whole.json"), b(dir / "split.json");
+  const auto ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+  EXPECT_EQ(ja["tensors"], jb["tensors"]);
+
+  // The student is the narrow network, and its card names the teacher, the
+  // cases it used and the validation that chose it.
+  EXPECT_EQ(ja["architecture"]["mlp1"], nlohmann::json::array({32, 16}));
+  EXPECT_EQ(ja["provenance"]["source"], "distilled");
+  const auto notes = nlohmann::json::parse(ja["provenance"]["notes"].get<std::string>());
+  EXPECT_NE(notes["teacher"]["weights"].get<std::string>().find(teacher + " (fingerprint "), std::string::npos);
+  EXPECT_EQ(notes["train_cases_used"], 6);
+  EXPECT_EQ(notes["validation"].size(), 2u);
+  EXPECT_EQ(notes["weights_from"]["selected"], "best validation reward");
+  // Fitting, not just running: the last epoch's loss is far below the first's.
+  EXPECT_LT(notes["loss_last_epoch"].get<double>(), 0.5 * notes["loss_first_epoch"].get<double>()) << notes.dump();
+  r = run("eval --quiet --cases 2 --policy " + (dir / "whole.json").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+
+  // Bad input names what to fix.
+  r = run(common + " --out " + (dir / "other.json").string() + " --resume");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("no checkpoint"), std::string::npos) << r.output;
+  r = run("distill --teacher " + teacher +
+          " --quiet --seed 5 --mlp1 32,16 --mlp2 16,16 --attention 16,1 "
+          "--attention2 16,1 --mlp3 32,1 --schedule " +
+          (dir / "tiny.json").string() + " --out " + (dir / "split.json").string() + " --resume");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("other options"), std::string::npos) << r.output;
+  r = run("distill --quiet --teacher " + weights_file("cadrl_invisible.json") + " --out " + (dir / "c.json").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("distillation takes a sarl or dsarl teacher"), std::string::npos) << r.output;
+  r = run("distill --quiet --teacher " + teacher + " --mlp3 32,2 --out " + (dir / "c.json").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--mlp3"), std::string::npos) << r.output;
+  std::ofstream(dir / "bad.json") << R"({"rounds": 0})";
+  r = run("distill --quiet --teacher " + teacher + " --schedule " + (dir / "bad.json").string() + " --out " +
+          (dir / "c.json").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("distill_schedule.rounds: must be in [1, 1000]"), std::string::npos) << r.output;
 }
 
 // --init-weights: a fine-tuning stage starts RL from a trained file's
@@ -545,8 +610,6 @@ TEST(CliTrain, BadScheduleIsAUsageError) {
 #endif
 
 namespace {
-
-std::string weights_file(const std::string& name) { return std::string(DSARL_WEIGHTS_DIR) + "/" + name; }
 
 std::size_t files_in(const std::filesystem::path& dir) {
   if (!std::filesystem::exists(dir)) return 0;

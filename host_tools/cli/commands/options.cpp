@@ -1,6 +1,8 @@
 #include "options.hpp"
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -12,6 +14,26 @@
 #include "dsarl/model/env_config.hpp"
 
 namespace dsarl::cli {
+
+void add_width_options(CLI::App* cmd, WidthArgs& w, const std::string& defaults) {
+  struct WidthOption {
+    const char* name;
+    std::vector<int>* field;
+    const char* help;
+  };
+  // A narrow network is what fits a microcontroller's control period.
+  const WidthOption widths[] = {
+      {"--mlp1", &w.mlp1, "sarl/dsarl: widths of mlp1, comma-separated"},
+      {"--mlp2", &w.mlp2, "sarl/dsarl: widths of mlp2, ending like mlp1 for dsarl"},
+      {"--attention", &w.attention, "sarl/dsarl: widths of the attention MLP, ending in 1"},
+      {"--attention2", &w.attention2, "dsarl: widths of the robot-to-crowd attention MLP, ending in 1"},
+      {"--mlp3", &w.mlp3, "sarl/dsarl: widths of the value MLP, ending in 1"}};
+  for (const WidthOption& o : widths) {
+    cmd->add_option(o.name, *o.field, std::string(o.help) + " (default: " + defaults + ")")
+        ->delimiter(',')
+        ->check(CLI::Range(1, 4096));
+  }
+}
 
 void add_world_options(CLI::App* cmd, WorldArgs& w) {
   cmd->add_option(
@@ -116,6 +138,23 @@ void print_progress(const char* what, std::uint32_t done, std::uint32_t total, b
   if (quiet) return;
   std::fprintf(stderr, "\r[%s] %u/%u", what, done, total);
   if (done == total) std::fprintf(stderr, "\n");
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw sim::ConfigError(path + ": cannot open");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw sim::ConfigError(path + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+void require_parent_folder(const std::string& path, const char* option) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
+    throw sim::ConfigError(std::string(option) + ": folder " + parent.string() + " does not exist (create it first)");
+  }
 }
 
 void write_json_file(const std::string& path, const nlohmann::json& j) {

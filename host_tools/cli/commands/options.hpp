@@ -36,6 +36,15 @@ void add_world_options(CLI::App* cmd, WorldArgs& w);
 // the config file, then explicit options.
 sim::WorldConfig build_world(const WorldArgs& w, const CLI::App* cmd, sim::WorldConfig base = {});
 
+// --mlp1, --mlp2, --attention, --attention2, --mlp3: SARL/DSARL layer widths
+// (train for a new network, distill for the student). Empty: the default's.
+struct WidthArgs {
+  std::vector<int> mlp1, mlp2, attention, attention2, mlp3;
+};
+// `defaults` says what an omitted option keeps (the help's "(default ...)").
+void add_width_options(CLI::App* cmd, WidthArgs& w, const std::string& defaults);
+inline constexpr const char* kWidthOptionNames[] = {"--mlp1", "--mlp2", "--attention", "--attention2", "--mlp3"};
+
 // --calibration-episodes, --headroom, --channel-floor, --int16-layers and
 // --int16-target: the same options, with the same help, for eval, codegen
 // and compare.
@@ -65,6 +74,11 @@ std::shared_ptr<codegen::DecisionEngine> kernel_engine(const model::Model& m, co
 // "[what] done/total" on stderr, in place; a newline at the end.
 void print_progress(const char* what, std::uint32_t done, std::uint32_t total, bool quiet);
 void write_json_file(const std::string& path, const nlohmann::json& j);
+// A JSON file (a schedule): sim::ConfigError "PATH: cannot open" or "PATH: not valid JSON (...)".
+nlohmann::json read_json_file(const std::string& path);
+// A run writes its checkpoint minutes in and its output hours in: a missing
+// folder is refused before any work (sim::ConfigError naming `option`).
+void require_parent_folder(const std::string& path, const char* option);
 // The paper's name of a policy (SARL, LSTM-RL, ...), for table rows and titles.
 std::string method_name(const std::string& policy);
 

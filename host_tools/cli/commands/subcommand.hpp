@@ -23,6 +23,7 @@ Subcommand add_value(CLI::App& dsarl);
 Subcommand add_tables(CLI::App& dsarl);
 Subcommand add_study(CLI::App& dsarl);
 Subcommand add_train(CLI::App& dsarl);
+Subcommand add_distill(CLI::App& dsarl);
 Subcommand add_slim_checkpoint(CLI::App& dsarl);
 Subcommand add_import_crowdnav(CLI::App& dsarl);
 Subcommand add_decode(CLI::App& dsarl);

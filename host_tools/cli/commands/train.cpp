@@ -34,14 +34,15 @@ struct TrainArgs {
   bool resume = false, stop = false, quiet = false, no_map = false, keep_best = false;
   int threads = 1, stop_at = 0;
   double max_minutes = 0.0;
-  std::vector<int> mlp1, mlp2, attention, attention2, mlp3;
+  WidthArgs widths;
 };
 
 #ifdef DSARL_HAVE_TORCH
 // --init-weights: the network, actions and (unless given) lookahead and world are the file's.
 void start_from_weights(const TrainArgs& a, const CLI::App* cmd, trainer::TrainOptions& to) {
-  for (const char* fixed :
-       {"--policy", "--stop-action", "--no-local-map", "--mlp1", "--mlp2", "--attention", "--attention2", "--mlp3"}) {
+  std::vector<const char*> fixed_options = {"--policy", "--stop-action", "--no-local-map"};
+  for (const char* w : kWidthOptionNames) fixed_options.push_back(w);
+  for (const char* fixed : fixed_options) {
     if (cmd->count(fixed) > 0) {
       throw std::invalid_argument(std::string("--init-weights: the network and actions come from ") + a.init +
                                   "; drop " + fixed);
@@ -66,18 +67,9 @@ trainer::TrainOptions train_options(const TrainArgs& a, const CLI::App* cmd) {
   to.env = build_world(a.world, cmd);
   to.actions.include_stop = a.stop;
   to.lookahead = model::parse_lookahead(a.lookahead, "--lookahead");
-  to.widths = {a.mlp1, a.mlp2, a.attention, a.attention2, a.mlp3};
+  to.widths = {a.widths.mlp1, a.widths.mlp2, a.widths.attention, a.widths.attention2, a.widths.mlp3};
   if (!a.init.empty()) start_from_weights(a, cmd, to);
-  if (!a.schedule.empty()) {
-    std::ifstream in(a.schedule);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw sim::ConfigError(a.schedule + ": not valid JSON (" + e.what() + ")");
-    }
-    to.schedule = trainer::schedule_from_json(j);
-  }
+  if (!a.schedule.empty()) to.schedule = trainer::schedule_from_json(read_json_file(a.schedule));
   to.seed = a.seed;
   to.out_path = a.out;
   to.checkpoint_path = a.checkpoint;
@@ -88,15 +80,6 @@ trainer::TrainOptions train_options(const TrainArgs& a, const CLI::App* cmd) {
   to.stop_at_rl_episode = a.stop_at;
   to.keep_best = a.keep_best;
   return to;
-}
-
-// A run writes its checkpoint minutes in and its weights hours in: a missing
-// folder is refused before any training, not found then.
-void require_parent_folder(const std::string& path, const char* option) {
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
-    throw sim::ConfigError(std::string(option) + ": folder " + parent.string() + " does not exist (create it first)");
-  }
 }
 
 int run(const TrainArgs& a, const CLI::App* cmd) {
@@ -144,20 +127,9 @@ Subcommand add_train(CLI::App& dsarl) {
       ->capture_default_str();
   cmd->add_flag("--stop-action", a->stop, "add CrowdNav's zero action (81 actions instead of the paper's 80)");
   cmd->add_flag("--no-local-map", a->no_map, "SARL without the human-human local map (CrowdNav's plain SARL)");
-  // A narrow network is what fits a microcontroller's control period.
-  struct WidthOption {
-    const char* name;
-    std::vector<int>* field;
-    const char* help;
-  };
-  const WidthOption widths[] = {
-      {"--mlp1", &a->mlp1, "sarl/dsarl: widths of mlp1, comma-separated (default 150,100)"},
-      {"--mlp2", &a->mlp2, "sarl/dsarl: widths of mlp2 (default 100,50; dsarl 100,100, ending like mlp1)"},
-      {"--attention", &a->attention, "sarl/dsarl: widths of the attention MLP, ending in 1 (default 100,100,1)"},
-      {"--attention2", &a->attention2, "dsarl: widths of the robot-to-crowd attention MLP (default 100,100,1)"},
-      {"--mlp3", &a->mlp3, "sarl/dsarl: widths of the value MLP, ending in 1 (default 150,100,100,1)"}};
-  for (const WidthOption& w : widths)
-    cmd->add_option(w.name, *w.field, w.help)->delimiter(',')->check(CLI::Range(1, 4096));
+  add_width_options(cmd, a->widths,
+                    "the paper's: mlp1 150,100; mlp2 100,50 (dsarl 100,100); attention and attention2 100,100,1; "
+                    "mlp3 150,100,100,1");
   cmd->add_option("--checkpoint", a->checkpoint, "checkpoint file (default: OUT.ckpt)");
   cmd->add_flag("--resume", a->resume, "continue from the checkpoint");
   cmd->add_option("--threads", a->threads, "libtorch threads (1 is fastest at these matrix sizes on a 2-core machine)")
@@ -182,7 +154,7 @@ Subcommand add_train(CLI::App& dsarl) {
 }
 
 // Training is bit-for-bit reproducible only without address-space layout
-// randomisation: OpenBLAS's kernels sum in an order that depends on where
+// randomisation (`dsarl distill` likewise): OpenBLAS's kernels sum in an order that depends on where
 // their stack buffers land. `dsarl train` therefore re-executes itself once
 // with ASLR off for its own process (Linux personality, like `setarch -R`).
 // The same exec carries OPENBLAS_CORETYPE when OpenBLAS mistook the CPU
@@ -193,7 +165,8 @@ void reexec_for_training(int argc, char** argv) {
   exec = trainer::choose_openblas_core_for_this_cpu();
 #endif
   bool aslr_off = false;
-  if (argc >= 2 && std::string(argv[1]) == "train" && std::getenv("DSARL_KEEP_ASLR") == nullptr) {
+  const bool trains = argc >= 2 && (std::string(argv[1]) == "train" || std::string(argv[1]) == "distill");
+  if (trains && std::getenv("DSARL_KEEP_ASLR") == nullptr) {
     const int current = personality(0xffffffff);
     if (current != -1 && (current & ADDR_NO_RANDOMIZE) == 0 &&
         personality(static_cast<unsigned long>(current | ADDR_NO_RANDOMIZE)) != -1) {

@@ -9,6 +9,51 @@
 
 namespace dsarl::model {
 
+namespace {
+
+// The robot after one step at velocity v (holonomic).
+sim::FullState moved(const sim::FullState& robot, ActionVelocity v, double dt) {
+  sim::FullState next = robot;
+  next.px = robot.px + v.vx * dt;
+  next.py = robot.py + v.vy * dt;
+  next.vx = v.vx;
+  next.vy = v.vy;
+  return next;
+}
+
+}  // namespace
+
+void constant_velocity_lookahead(const Architecture& arch, const std::vector<ActionVelocity>& table,
+                                 const sim::FullState& robot, const std::vector<sim::ObservableState>& humans,
+                                 const sim::WorldConfig& config, std::vector<float>& rows,
+                                 std::vector<double>& rewards) {
+  const int n_actions = static_cast<int>(table.size());
+  const int n = static_cast<int>(humans.size());
+  const std::size_t block = static_cast<std::size_t>(n) * static_cast<std::size_t>(arch.input_dim());
+  const double dt = config.time_step;
+  rows.resize(static_cast<std::size_t>(n_actions) * block);
+  rewards.resize(static_cast<std::size_t>(n_actions));
+  std::vector<sim::ObservableState> next_humans(humans.size());
+  std::vector<HumanKinematics<double>> kin(humans.size());
+  for (std::size_t i = 0; i < humans.size(); ++i) {
+    const sim::ObservableState& h = humans[i];
+    kin[i] = {h.px, h.py, h.vx, h.vy, h.radius};
+    next_humans[i] = {h.px + h.vx * dt, h.py + h.vy * dt, h.vx, h.vy, h.radius};
+  }
+  std::vector<float> maps;
+  build_local_maps(arch, next_humans, maps);  // action-independent: once per decision
+  for (int a = 0; a < n_actions; ++a) {
+    const ActionVelocity v = table[static_cast<std::size_t>(a)];
+    const sim::FullState next = moved(robot, v, dt);
+    // The env's own step rule, with the humans at their current velocity.
+    const StepVerdict<double> r =
+        evaluate_step<double>(config.reward, robot.px, robot.py, robot.radius, robot.gx, robot.gy, v.vx, v.vy,
+                              kin.data(), n, dt, false, std::numeric_limits<double>::infinity());
+    rewards[static_cast<std::size_t>(a)] = r.reward;
+    build_joint_rows(arch, next, next_humans, maps, rows.data() + static_cast<std::size_t>(a) * block);
+  }
+}
+
 ValuePolicy::ValuePolicy(const Model& model, std::shared_ptr<BatchValueFunction> value_function)
     : arch_(model.arch),
       actions_(model.actions),
@@ -67,40 +112,10 @@ sim::Vec2d ValuePolicy::act(sim::CrowdWorld& world) {
     return {table_[static_cast<std::size_t>(best)].vx, table_[static_cast<std::size_t>(best)].vy};
   }
 
-  rows_.resize(static_cast<std::size_t>(n_actions) * n * dim);
-  rewards_.resize(static_cast<std::size_t>(n_actions));
-  std::vector<sim::ObservableState> next_humans(humans.size());
-  std::vector<HumanKinematics<double>> kin(humans.size());
-  for (std::size_t i = 0; i < humans.size(); ++i) {
-    kin[i] = {humans[i].px, humans[i].py, humans[i].vx, humans[i].vy, humans[i].radius};
-  }
-  const bool cv = lookahead_ == LookaheadMode::kConstantVelocity;
-  if (cv) {
-    for (std::size_t i = 0; i < humans.size(); ++i) {
-      next_humans[i] = {humans[i].px + humans[i].vx * dt, humans[i].py + humans[i].vy * dt, humans[i].vx, humans[i].vy,
-                        humans[i].radius};
-    }
-    build_local_maps(arch_, next_humans, maps_);  // action-independent: once per decision
-  }
-  for (int a = 0; a < n_actions; ++a) {
-    const ActionVelocity v = table_[static_cast<std::size_t>(a)];
-    sim::FullState next = robot;
-    next.px = robot.px + v.vx * dt;
-    next.py = robot.py + v.vy * dt;
-    next.vx = v.vx;
-    next.vy = v.vy;
-    if (cv) {
-      // The env's own step rule, with the humans at their current velocity.
-      const StepVerdict<double> r =
-          evaluate_step<double>(world.config().reward, robot.px, robot.py, robot.radius, robot.gx, robot.gy, v.vx, v.vy,
-                                kin.data(), n, dt, false, std::numeric_limits<double>::infinity());
-      rewards_[static_cast<std::size_t>(a)] = r.reward;
-    } else {
-      const sim::StepResult r = world.peek({v.vx, v.vy}, &next_humans);
-      rewards_[static_cast<std::size_t>(a)] = r.reward;
-      if (a == 0) build_local_maps(arch_, next_humans, maps_);  // CrowdNav: maps from the first action's humans
-    }
-    build_joint_rows(arch_, next, next_humans, maps_, rows_.data() + static_cast<std::size_t>(a) * n * dim);
+  if (lookahead_ == LookaheadMode::kConstantVelocity) {
+    constant_velocity_lookahead(arch_, table_, robot, humans, world.config(), rows_, rewards_);
+  } else {
+    oracle_lookahead(world, robot, dt);
   }
   v_.resize(static_cast<std::size_t>(n_actions));
   value_->values(rows_.data(), n_actions, n, v_.data());
@@ -120,6 +135,24 @@ sim::Vec2d ValuePolicy::act(sim::CrowdWorld& world) {
   last_action_ = best;
   const ActionVelocity a = table_[static_cast<std::size_t>(best)];
   return {a.vx, a.vy};
+}
+
+// The oracle lookahead: the true next state of each action from the world
+// (CrowdNav's query_env = true), maps from the first action's humans.
+void ValuePolicy::oracle_lookahead(sim::CrowdWorld& world, const sim::FullState& robot, double dt) {
+  const int n_actions = actions_.count();
+  const std::size_t block = world.observation().size() * static_cast<std::size_t>(arch_.input_dim());
+  rows_.resize(static_cast<std::size_t>(n_actions) * block);
+  rewards_.resize(static_cast<std::size_t>(n_actions));
+  std::vector<sim::ObservableState> next_humans;
+  for (int a = 0; a < n_actions; ++a) {
+    const ActionVelocity v = table_[static_cast<std::size_t>(a)];
+    const sim::FullState next = moved(robot, v, dt);
+    const sim::StepResult r = world.peek({v.vx, v.vy}, &next_humans);
+    rewards_[static_cast<std::size_t>(a)] = r.reward;
+    if (a == 0) build_local_maps(arch_, next_humans, maps_);
+    build_joint_rows(arch_, next, next_humans, maps_, rows_.data() + static_cast<std::size_t>(a) * block);
+  }
 }
 
 }  // namespace dsarl::model

@@ -18,11 +18,18 @@
 #include "dsarl/model/value_policy.hpp"
 #include "dsarl/trainer/openblas_core.hpp"
 #include "dsarl/trainer/torch_value_net.hpp"
+#include "training_support.hpp"
 
 namespace dsarl::trainer {
 
 using nlohmann::json;
 using sim::ConfigError;
+using support::iso_now;
+using support::json_or_text;
+using support::read_tensor;
+using support::string_tensor;
+using support::SyncedFloatValue;
+using support::tensor_string;
 
 json to_json(const Schedule& s) {
   return json{{"il_episodes", s.il_episodes},
@@ -45,49 +52,49 @@ json to_json(const Schedule& s) {
 }
 
 Schedule schedule_from_json(const json& j, Schedule s) {
-  if (!j.is_object()) throw ConfigError("schedule: must be a JSON object");
-  const json known = to_json(s);
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    if (!known.contains(it.key())) throw ConfigError("schedule." + it.key() + ": unknown key");
-    if (!it.value().is_number()) throw ConfigError("schedule." + it.key() + ": must be a number");
-  }
-  auto geti = [&](const char* k, int& v, int lo, int hi) {
-    if (!j.contains(k)) return;
-    if (!j.at(k).is_number_integer()) throw ConfigError(std::string("schedule.") + k + ": must be an integer");
-    const auto x = j.at(k).get<long long>();
-    if (x < lo || x > hi) {
-      throw ConfigError(std::string("schedule.") + k + ": must be in [" + std::to_string(lo) + ", " +
-                        std::to_string(hi) + "]");
-    }
-    v = static_cast<int>(x);
-  };
-  auto getd = [&](const char* k, double& v, double lo, double hi) {
-    if (!j.contains(k)) return;
-    const double x = j.at(k).get<double>();
-    if (!(x >= lo && x <= hi)) {
-      throw ConfigError(std::string("schedule.") + k + ": must be in [" + std::to_string(lo) + ", " +
-                        std::to_string(hi) + "]");
-    }
-    v = x;
-  };
-  geti("il_episodes", s.il_episodes, 0, 1000000);
-  geti("il_epochs", s.il_epochs, 0, 10000);
-  getd("il_learning_rate", s.il_learning_rate, 0.0, 10.0);
-  getd("il_safety_space", s.il_safety_space, 0.0, 5.0);
-  geti("rl_episodes", s.rl_episodes, 0, 10000000);
-  getd("rl_learning_rate", s.rl_learning_rate, 0.0, 10.0);
-  geti("train_batches", s.train_batches, 0, 100000);
-  geti("batch_size", s.batch_size, 1, 100000);
-  geti("target_update_interval", s.target_update_interval, 1, 10000000);
-  geti("evaluation_interval", s.evaluation_interval, 1, 10000000);
-  geti("val_cases", s.val_cases, 0, 100);
-  geti("capacity", s.capacity, 1, 10000000);
-  getd("epsilon_start", s.epsilon_start, 0.0, 1.0);
-  getd("epsilon_end", s.epsilon_end, 0.0, 1.0);
-  geti("epsilon_decay", s.epsilon_decay, 1, 10000000);
-  getd("momentum", s.momentum, 0.0, 1.0);
-  geti("checkpoint_interval", s.checkpoint_interval, 1, 10000000);
+  const support::ScheduleReader r(j, to_json(s), "schedule");
+  r.integer("il_episodes", s.il_episodes, 0, 1000000);
+  r.integer("il_epochs", s.il_epochs, 0, 10000);
+  r.number("il_learning_rate", s.il_learning_rate, 0.0, 10.0);
+  r.number("il_safety_space", s.il_safety_space, 0.0, 5.0);
+  r.integer("rl_episodes", s.rl_episodes, 0, 10000000);
+  r.number("rl_learning_rate", s.rl_learning_rate, 0.0, 10.0);
+  r.integer("train_batches", s.train_batches, 0, 100000);
+  r.integer("batch_size", s.batch_size, 1, 100000);
+  r.integer("target_update_interval", s.target_update_interval, 1, 10000000);
+  r.integer("evaluation_interval", s.evaluation_interval, 1, 10000000);
+  r.integer("val_cases", s.val_cases, 0, 100);
+  r.integer("capacity", s.capacity, 1, 10000000);
+  r.number("epsilon_start", s.epsilon_start, 0.0, 1.0);
+  r.number("epsilon_end", s.epsilon_end, 0.0, 1.0);
+  r.integer("epsilon_decay", s.epsilon_decay, 1, 10000000);
+  r.number("momentum", s.momentum, 0.0, 1.0);
+  r.integer("checkpoint_interval", s.checkpoint_interval, 1, 10000000);
   return s;
+}
+
+model::Architecture with_widths(model::Architecture arch, const LayerWidths& widths) {
+  if (!widths.any()) return arch;
+  if (arch.kind != model::PolicyKind::kSarl && arch.kind != model::PolicyKind::kDsarl)
+    throw ConfigError("layer widths (--mlp1 ... --mlp3) are options of sarl and dsarl only");
+  if (arch.kind == model::PolicyKind::kSarl && !widths.attention2.empty())
+    throw ConfigError("--attention2: SARL has no second attention (dsarl only)");
+  const std::pair<const std::vector<int>*, std::vector<int>*> pairs[] = {{&widths.mlp1, &arch.mlp1},
+                                                                         {&widths.mlp2, &arch.mlp2},
+                                                                         {&widths.attention, &arch.attention},
+                                                                         {&widths.attention2, &arch.attention2},
+                                                                         {&widths.mlp3, &arch.mlp3}};
+  for (const auto& [given, field] : pairs) {
+    if (!given->empty()) *field = *given;
+  }
+  try {
+    model::expected_tensors(arch);
+  } catch (const model::ModelError& e) {  // "architecture.mlp2: ..." -> the option's name
+    std::string what = e.what();
+    if (what.rfind("architecture.", 0) == 0) what = "--" + what.substr(13);
+    throw ConfigError(what);
+  }
+  return arch;
 }
 
 namespace {
@@ -147,59 +154,12 @@ class Sgd {
   std::vector<torch::Tensor> bufs_;
 };
 
-// A float-reference value function kept in step with the torch parameters.
-class SyncedFloatValue final : public model::BatchValueFunction {
- public:
-  explicit SyncedFloatValue(model::Model m) : model_(std::move(m)), net_(model_) {}
-  void sync(const TorchValueNet& net) {
-    net.store_into(model_);
-    net_ = model::ValueNetwork(model_);
-  }
-  void values(const float* rows, int batch, int humans, float* out) override { net_.values(rows, batch, humans, out); }
-
- private:
-  model::Model model_;
-  model::ValueNetwork net_;
-};
-
-std::string iso_now() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
-torch::Tensor string_tensor(const std::string& s) {
-  torch::Tensor t = torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
-  std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
-  return t;
-}
-
-// A fresh tensor for every read: InputArchive::read re-seats a defined
-// tensor onto the stored one, which would alias earlier reads.
-torch::Tensor read_tensor(torch::serialize::InputArchive& a, const std::string& key) {
-  torch::Tensor t;
-  a.read(key, t);
-  return t;
-}
-
-std::string tensor_string(const torch::Tensor& t) {
-  const torch::Tensor c = t.contiguous();
-  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()), static_cast<std::size_t>(c.numel()));
-}
-
 struct Episode {
   std::vector<float> rows;  // steps x humans x dim, the pre-action states
   std::vector<double> rewards;
   sim::EpisodeOutcome outcome = sim::EpisodeOutcome::kTimeout;
   double time = 0.0;
 };
-
-// JSON text as JSON, or as a string when it does not parse (old or hand-made provenance).
-json json_or_text(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  return j.is_discarded() ? json(text) : j;
-}
 
 // Episodes a slim-checkpoint refill may run at most (rebuild_memory()).
 int refill_budget(const Schedule& s) { return s.capacity / 20 + 5; }
@@ -221,31 +181,9 @@ int train_cases_used(const model::Model& m, const std::string& label) {
   return s.il_episodes + s.rl_episodes + refill_budget(s);
 }
 
-// A random network, or (fine-tuning) the given one, checked against the options.
 // The network the options ask for: the paper's widths, or the given ones.
 model::Architecture architecture_of(const TrainOptions& o) {
-  model::Architecture arch = model::default_architecture(o.policy, o.with_local_map);
-  if (!o.widths.any()) return arch;
-  if (o.policy != model::PolicyKind::kSarl && o.policy != model::PolicyKind::kDsarl)
-    throw ConfigError("layer widths (--mlp1 ... --mlp3) are options of sarl and dsarl only");
-  if (o.policy == model::PolicyKind::kSarl && !o.widths.attention2.empty())
-    throw ConfigError("--attention2: SARL has no second attention (dsarl only)");
-  const std::pair<const std::vector<int>*, std::vector<int>*> pairs[] = {{&o.widths.mlp1, &arch.mlp1},
-                                                                         {&o.widths.mlp2, &arch.mlp2},
-                                                                         {&o.widths.attention, &arch.attention},
-                                                                         {&o.widths.attention2, &arch.attention2},
-                                                                         {&o.widths.mlp3, &arch.mlp3}};
-  for (const auto& [given, field] : pairs) {
-    if (!given->empty()) *field = *given;
-  }
-  try {
-    model::expected_tensors(arch);
-  } catch (const model::ModelError& e) {  // "architecture.mlp2: ..." -> the option's name
-    std::string what = e.what();
-    if (what.rfind("architecture.", 0) == 0) what = "--" + what.substr(13);
-    throw ConfigError(what);
-  }
-  return arch;
+  return with_widths(model::default_architecture(o.policy, o.with_local_map), o.widths);
 }
 
 // Fine-tuning keeps the file's network, whatever its widths (the parser has

@@ -28,6 +28,17 @@ class FloatValueFunction final : public BatchValueFunction {
   ValueNetwork net_;
 };
 
+// The constant-velocity lookahead of one state, CrowdNav's predict() with
+// query_env = false: for each action of `table` (velocities at the robot's
+// v_pref), the network rows of the state it leads to, rows[a][human][dim],
+// humans moved one step at their velocity, and the reward estimate R(j, a) by
+// the world's step rule. ValuePolicy::act() values these rows; distillation
+// fits a student to a teacher's values of them. `humans` must not be empty.
+void constant_velocity_lookahead(const Architecture& arch, const std::vector<ActionVelocity>& table,
+                                 const sim::FullState& robot, const std::vector<sim::ObservableState>& humans,
+                                 const sim::WorldConfig& config, std::vector<float>& rows,
+                                 std::vector<double>& rewards);
+
 class ValuePolicy final : public sim::RobotPolicy {
  public:
   // `model` supplies the architecture, action space, gamma and lookahead mode.
@@ -57,6 +68,8 @@ class ValuePolicy final : public sim::RobotPolicy {
   int last_action() const { return last_action_; }
 
  private:
+  void oracle_lookahead(sim::CrowdWorld& world, const sim::FullState& robot, double dt);
+
   Architecture arch_;
   ActionSpaceSpec actions_;
   double gamma_;

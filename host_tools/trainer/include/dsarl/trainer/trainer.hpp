@@ -50,6 +50,10 @@ struct LayerWidths {
   }
 };
 
+// `arch` with the given widths in place of its own, checked: a ConfigError
+// names the option (--mlp2 ...) that makes no valid network.
+model::Architecture with_widths(model::Architecture arch, const LayerWidths& widths);
+
 struct TrainOptions {
   model::PolicyKind policy = model::PolicyKind::kDsarl;
   bool with_local_map = true;  // SARL only
