@@ -44,6 +44,15 @@ using q::floor_shift;
 using q::round_shift;
 constexpr std::int32_t saturate(std::int64_t v) { return q::saturate32(v); }
 
+// The CORDIC and square-root loops are out of line: -O3 unrolls each into
+// a kilobyte or more, and inlined at every call site they would cost flash
+// for no gain (a call is a few instructions of several hundred).
+#if defined(__GNUC__)
+#define DSARL_Q16_OUT_OF_LINE [[gnu::noinline]]
+#else
+#define DSARL_Q16_OUT_OF_LINE
+#endif
+
 // Angles inside the CORDIC in Q29 (pi fits in 31 bits), vectors in Q28..Q30.
 inline constexpr int kCordicSteps = 28;
 // round(atan(2^-i) * 2^29), i = 0..27.
@@ -91,7 +100,7 @@ constexpr int top_pair(std::uint32_t w) {
 // the root is then below 2^29 and the remainder, at most 2 root, below 2^30,
 // so (rem << 2) fits. Above, the same method in 64 bits. Both give exactly
 // floor(sqrt(n)) and n - floor(sqrt(n))^2 before the rounding.
-constexpr std::uint32_t isqrt_rounded(std::uint64_t n) {
+DSARL_Q16_OUT_OF_LINE constexpr std::uint32_t isqrt_rounded(std::uint64_t n) {
   if (n < (std::uint64_t{1} << 58)) {
     const auto hi = static_cast<std::uint32_t>(n >> 32);
     const auto lo = static_cast<std::uint32_t>(n);
@@ -132,7 +141,7 @@ constexpr std::int32_t sqrt_raw(std::int32_t raw) {
 }
 
 // atan2 in Q29, CORDIC vectoring on the first quadrant, then mirrored.
-constexpr std::int64_t atan2_q29(std::int32_t y_raw, std::int32_t x_raw) {
+DSARL_Q16_OUT_OF_LINE constexpr std::int64_t atan2_q29(std::int32_t y_raw, std::int32_t x_raw) {
   const std::int64_t ay = y_raw < 0 ? -std::int64_t{y_raw} : std::int64_t{y_raw};
   const std::int64_t ax = x_raw < 0 ? -std::int64_t{x_raw} : std::int64_t{x_raw};
   if (ay == 0) return x_raw < 0 ? kPiQ29 : 0;  // also atan2(0, 0) = 0, like std::atan2
@@ -176,7 +185,7 @@ struct SinCosQ30 {
   std::int64_t sin, cos;
 };
 
-constexpr SinCosQ30 sin_cos_q30(std::int32_t raw) {
+DSARL_Q16_OUT_OF_LINE constexpr SinCosQ30 sin_cos_q30(std::int32_t raw) {
   // Reduce to [-pi, pi] by whole periods in Q45, then to [-pi/2, pi/2] by
   // half periods (sin and cos both change sign).
   const std::int64_t a45 = std::int64_t{raw} * (std::int64_t{1} << 29);
