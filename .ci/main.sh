@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The main job: install what is missing, build (release), then run the
-# pipeline that exists so far: the ORCA rows of the paper's Tables 1 and 2 over
-# CrowdNav's 500 test cases, with CrowdNav's reward and the paper's, one
-# trajectory figure, and the shipped DSARL model through the codegen: the
-# generated q16 and q8w16 kernels with their reports, the fixed-point engine's
-# agreement with the float policy, its table row, and the firmware in the
-# loop over the CAN protocol, built with the q16 kernel just generated (bus
-# log, decoded log, figure). Outputs go to out/.
+# pipeline: the ORCA rows of the paper's Tables 1 and 2 over CrowdNav's 500
+# test cases, with CrowdNav's reward and the paper's, one trajectory figure,
+# the shipped DSARL model through the codegen (q16 and q8w16 kernels with
+# their reports, the fixed-point engine's agreement with the float policy,
+# its table rows), then the distilled student the board runs
+# (weights/dsarl_student_invisible.json): its q16 kernel for 16 humans, its
+# table rows, and the firmware built with that kernel in the loop over the
+# CAN protocol (bus log, decoded log, figure). Outputs go to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,18 +40,27 @@ for engine in float q16; do
   echo
   "$dsarl" eval --policy "$model" --engine "$engine" --cases 500 --json "out/dsarl_invisible_${engine}.json"
 done
-# Firmware in the loop: the firmware built with the generated q16 kernel
-# (out/generated/dsarl_invisible_q16.cpp), fed by the plant over the
-# in-process CAN bus (lockstep), compared case by case with the in-process
-# run of the same weights quantized in memory, at the frames' quantization;
-# every frame logged.
-kernel="$PWD/out/generated/dsarl_invisible_q16"
+# The distilled student (docs/training.md), the network that fits a Cortex-M4's
+# period: its q16 kernel for 16 humans and its rows.
+student=weights/dsarl_student_invisible.json
+echo
+"$dsarl" codegen "$student" --out out/generated --precision q16 --max-humans 16
+echo
+"$dsarl" eval --policy "$student" --engine float --cases 500 --json out/dsarl_student_invisible_float.json
+echo
+"$dsarl" eval --policy "$student" --engine q16 --max-humans 16 --cases 500 --json out/dsarl_student_invisible_q16.json
+# Firmware in the loop: the firmware built with the student's generated q16
+# kernel (out/generated/dsarl_student_invisible_q16.cpp), fed by the plant
+# over the in-process CAN bus (lockstep), compared case by case with the
+# in-process run of the same weights quantized in memory, at the frames'
+# quantization; every frame logged.
+kernel="$PWD/out/generated/dsarl_student_invisible_q16"
 echo
 echo "building the firmware (dsarl-fil) with the generated kernel $kernel.cpp"
 cmake --preset release -DDSARL_FIL_KERNEL="$kernel" >/dev/null
 cmake --build --preset release --target dsarl-fil
-build/release/host_tools/dsarl-fil --policy "$model" --cases 500 --log out/fil_bus.log --figure out/fil_case0.svg \
-  --json out/fil_dsarl_invisible.json
+build/release/host_tools/dsarl-fil --policy "$student" --cases 500 --log out/fil_bus.log --figure out/fil_case0.svg \
+  --json out/fil_dsarl_student_invisible.json
 "$dsarl" decode out/fil_bus.log > out/fil_bus_decoded.txt
 echo "decoded bus log: out/fil_bus_decoded.txt; summary:"
 tail -n 13 out/fil_bus_decoded.txt

@@ -45,7 +45,8 @@ def macs(inputs, kernel, humans):
 
 def measure(cpu, build, inputs):
     rows = []
-    for kernel in ("dsarl_q16_h16", "dsarl_q16_h16_hoisted", "dsarl_q8w16_h16", "dsarl_q8w16_h16_hoisted"):
+    for kernel in ("dsarl_q16_h16", "dsarl_q16_h16_hoisted", "dsarl_q8w16_h16", "dsarl_q8w16_h16_hoisted",
+                   "dsarl_student_q16_h16", "dsarl_student_q16_h16_hoisted"):
         out = qemu(MACHINES[cpu], os.path.join(build, "tests", "target", f"measure_{kernel}.elf"))
         decide = {}
         layers = []
@@ -53,7 +54,7 @@ def measure(cpu, build, inputs):
             f = line.split()
             if f and f[0] == "decide":
                 decide[(f[1], int(f[2]))] = int(f[4])
-            elif f and f[0] == "layer":
+            elif f and f[0] in ("layer", "op"):
                 layers.append((f[1], int(f[2]), int(f[3]), int(f[4])))
         rows.append((kernel, decide, layers))
     return rows
@@ -131,7 +132,7 @@ def main():
                 row("float", f"| {cpu.upper()} | dsarl_float_h16 | {humans} | {n / 1e6:.1f} M | {executed / n:.3f} | {n / q16[humans]:.2f}x |",
                     core=cpu, kernel="dsarl_float_h16", **kernel_fields("dsarl_float_h16"), workspace="compact",
                     humans=humans, instructions=n, macs_executed=executed, q16_hoisted_instructions=q16[humans])
-    print("\n### Layer kinds, 5 humans, one block of 4 actions (M4)\n")
+    print("\n### Layer kinds (M4): rows = one block of 4 actions x 5 humans, or the humans of per-decision and per-action work; q16_* and point_to_segment_dist: instructions per call\n")
     print("| kernel | layer | rows | MACs | instructions | MACs / instruction |")
     print("|---|---|---|---|---|---|")
     for (cpu, kernel), layers in layer_tables.items():
@@ -140,7 +141,8 @@ def main():
         for name, rows, m, n in layers:
             ratio = f"{m / n:.3f}" if m else "-"
             row("layers", f"| {kernel} | {name} | {rows} | {m} | {n} | {ratio} |", core=cpu, kernel=kernel,
-                **kernel_fields(kernel), workspace="compact", humans=5, layer=name, rows=rows, macs=m, instructions=n)
+                **kernel_fields(kernel), workspace="compact", humans=16 if rows == 16 else 5, layer=name, rows=rows,
+                macs=m, instructions=n)
 
     build = a.m4
     print("\n### Footprint (M4 image: firmware core + compact-workspace kernel + startup, one 16-human snapshot through on_frame, then on_period; arm-none-eabi-size; stack painted on QEMU, all of it since reset; decide()'s call-graph bound from the codegen report)\n")

@@ -65,18 +65,21 @@ dsarl_warnings(dsarl_target_inputs)
 
 set(first_case_dsarl 0)
 set(first_case_sarl 250)
+set(first_case_dsarl_student 100)
 foreach(model IN LISTS DSARL_TARGET_MODELS)
   set(expected "")
-  foreach(precision IN LISTS DSARL_TARGET_PRECISIONS)
+  set(test_kernels "")
+  dsarl_target_precisions(${model} precisions)
+  foreach(precision IN LISTS precisions)
     list(APPEND expected ${DSARL_TARGET_INPUTS}/expected_${model}_${precision}_h16.txt)
+    list(APPEND test_kernels ${model}_${precision}_h16)
   endforeach()
   dsarl_content_stamp(${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json weights_stamp)
   list(APPEND dsarl_target_stamps ${weights_stamp_target})
   add_custom_command(
     OUTPUT ${DSARL_TARGET_INPUTS}/observations_${model}.cpp ${expected}
     COMMAND dsarl_target_inputs ${model} ${CMAKE_SOURCE_DIR}/weights/${model}_invisible.json
-            ${DSARL_TARGET_OBSERVATIONS} ${first_case_${model}} ${DSARL_TARGET_INPUTS}
-            ${model}_q16_h16 ${model}_q8w16_h16
+            ${DSARL_TARGET_OBSERVATIONS} ${first_case_${model}} ${DSARL_TARGET_INPUTS} ${test_kernels}
     DEPENDS dsarl_target_inputs ${weights_stamp}
     COMMENT "target inputs for ${model}: recorded observations and the host build's decisions"
     VERBATIM)

@@ -21,6 +21,7 @@
 #include "dsarl/plant/plant.hpp"
 #include "dsarl_q16_h16.hpp"
 #include "dsarl_q8w16_h16.hpp"
+#include "dsarl_student_q16_h16.hpp"
 #include "firmware_run.hpp"
 #include "sarl_q16_h16.hpp"
 #include "sarl_q8w16_h16.hpp"
@@ -33,6 +34,7 @@ const std::map<std::string, Decide>& kernels() {
   static const std::map<std::string, Decide> k = {
       {"dsarl_q16_h16", dsarl_generated::dsarl_q16_h16::decide},
       {"dsarl_q8w16_h16", dsarl_generated::dsarl_q8w16_h16::decide},
+      {"dsarl_student_q16_h16", dsarl_generated::dsarl_student_q16_h16::decide},
       {"sarl_q16_h16", dsarl_generated::sarl_q16_h16::decide},
       {"sarl_q8w16_h16", dsarl_generated::sarl_q8w16_h16::decide},
   };

@@ -58,7 +58,7 @@ struct Tensor {
 };
 
 struct Provenance {
-  std::string source = "trained";  // trained | imported-crowdnav | random-init
+  std::string source = "trained";  // trained | distilled | imported-crowdnav | random-init
   std::string trainer_version;
   std::uint64_t seed = 0;
   std::string schedule;  // JSON text of the training schedule
